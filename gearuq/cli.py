@@ -12,8 +12,8 @@ import shlex
 import sys
 import textwrap
 import traceback
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 from .study.errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_VERIFY, ArchiveError, StudyError
 

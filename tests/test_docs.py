@@ -30,7 +30,9 @@ from gearuq.physics.chain import OUTPUTS, SERIES
 from gearuq.physics.params import PRESETS, parameter_table
 from gearuq.study import schema
 from gearuq.study.distributions import DISTRIBUTIONS
-from gearuq.study.execute import STATUS_MEANINGS
+from gearuq.study.status import FLAG_MEANINGS
+
+from . import _timing
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -338,19 +340,14 @@ def archives(tmp_path_factory):
                      outputs='["vibration_max", "mesh_harmonic_amplitude"]',
                      series='series = ["time", "spectrum", "wear", "modes", "tvms"]'),
     }
-    env_fault = os.environ.pop("GEARUQ_FAULT", None)
-    try:
-        out = {}
-        for name, fields in studies.items():
-            path = tmp / f"{name}.toml"
-            path.write_text(ARCHIVE_BASE.format(name=name, **fields))
-            execute_study(path, out=tmp / "res", quiet=True)
-            if name == "sobol":
-                execute_study(path, out=tmp / "res", quiet=True, extend=True)
-            out[name] = xr.open_zarr(tmp / "res" / f"{name}.zarr", consolidated=False)
-    finally:
-        if env_fault is not None:
-            os.environ["GEARUQ_FAULT"] = env_fault
+    out = {}
+    for name, fields in studies.items():
+        path = tmp / f"{name}.toml"
+        path.write_text(ARCHIVE_BASE.format(name=name, **fields))
+        execute_study(path, out=tmp / "res", quiet=True)
+        if name == "sobol":
+            execute_study(path, out=tmp / "res", quiet=True, extend=True)
+        out[name] = xr.open_zarr(tmp / "res" / f"{name}.zarr", consolidated=False)
     return out
 
 
@@ -385,7 +382,7 @@ def test_archive_format_lists_exactly_what_real_archives_hold(archives):
     assert not problems, "\n".join(problems)
 
     text = read("archive-format.md")
-    assert f"flag_meanings = \"{STATUS_MEANINGS}\"" in text.replace("\n", " ")
+    assert f"flag_meanings = \"{FLAG_MEANINGS}\"" in text.replace("\n", " ")
     sobol = archives["sobol"]
     assert sobol.attrs["samples"] == 16 and sobol.attrs["extensions"][0]["to"] == sobol.sizes["sample"]
     assert list(sobol["status"].attrs["flag_values"]) == [0, 1, 2, 3]
@@ -403,7 +400,8 @@ def test_archive_format_reading_examples_run(archives, tmp_path):
     blocks = [body for _, body in code_blocks(read("archive-format.md"), "python")]
     assert len(blocks) >= 2
     for body in blocks:
-        r = subprocess.run([sys.executable, "-c", body], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+        r = subprocess.run([sys.executable, "-c", body], cwd=tmp_path, capture_output=True, text=True,
+                           timeout=_timing.bound(80))
         assert r.returncode == 0, f"{body}\n{r.stderr}"
 
 
@@ -517,7 +515,7 @@ def test_tutorial_runs_verbatim_in_a_clean_copy(tmp_path):
     for language, body in blocks:
         if INSTALL_MARK in body:
             continue
-        outputs.append((body, _run_block(language, body, copy, env, timeout=300)))
+        outputs.append((body, _run_block(language, body, copy, env, timeout=_timing.bound(200))))
 
     def output_of(command: str) -> str:
         found = [out for body, out in outputs if command in body]

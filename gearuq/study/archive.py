@@ -23,19 +23,21 @@ import hashlib
 import os
 import platform
 import shutil
-import signal
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from . import checkpoints
 from .errors import ArchiveError
-from .execute import STATUS_MEANINGS, ModelRunner
+from .models import Model
 from .sampling import Design, bootstrap_seed, design_seed
 from .schema import Study
+from .status import FLAG_MEANINGS, FLAG_VALUES
 
 __all__ = ["Archive", "archive_path", "versions", "chunk_digest", "FORMAT_VERSION", "HASHED_PER_SAMPLE"]
 
@@ -73,8 +75,9 @@ def _gearuq_version() -> str:
     return __version__
 
 
-def _now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+def now() -> str:
+    """The current UTC time, ISO 8601 to the second (as the archive records times)."""
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
 def chunk_digest(values: NDArray[Any]) -> str:
@@ -88,31 +91,6 @@ def chunk_digest(values: NDArray[Any]) -> str:
     return h.hexdigest()
 
 
-class _Faults:
-    """Test hook: ``GEARUQ_FAULT=event:n`` kills this process (SIGKILL) at the n-th occurrence of ``event``.
-
-    Events: ``mid_write`` (half of a chunk's variables written), ``before_status`` (outputs written, status
-    not yet), ``after_chunk`` (a chunk committed). ``GEARUQ_FAULT_MARK`` names a file written just before
-    the kill, so a test can check that the hook fired.
-    """
-
-    def __init__(self) -> None:
-        spec = os.environ.get("GEARUQ_FAULT", "")
-        self.event, _, n = spec.partition(":")
-        self.n = int(n) if n.isdigit() else 1
-        self.seen = 0
-
-    def hit(self, event: str) -> None:
-        if not self.event or event != self.event:
-            return
-        self.seen += 1
-        if self.seen == self.n:
-            mark = os.environ.get("GEARUQ_FAULT_MARK")
-            if mark:
-                Path(mark).write_text(f"{event}:{self.n}\n")
-            os.kill(os.getpid(), signal.SIGKILL)
-
-
 @dataclass
 class Archive:
     """A study archive on disk. Open with :meth:`open` (read-only by default) or :meth:`create`."""
@@ -124,7 +102,7 @@ class Archive:
 
     # -- creation ----------------------------------------------------------------------------------------------
     @classmethod
-    def create(cls, path: Path, study: Study, design: Design, runner: ModelRunner, *, command: str = "") -> "Archive":
+    def create(cls, path: Path, study: Study, design: Design, model: Model, *, command: str = "") -> Archive:
         """Write the template (design, pending statuses, provenance) atomically at ``path``."""
         import dask.array as da
         import xarray as xr
@@ -141,8 +119,9 @@ class Archive:
         data: dict[str, Any] = {}
         varying = [i.name for i in study.varying]
         coords["input"] = np.array(varying, dtype=object)
+        described = model.parameters(tuple(i.name for i in study.inputs))
         for spec in study.inputs:
-            attrs = {"units": _cf_unit(spec.unit), "long_name": _input_long_name(study, spec.name),
+            attrs = {"units": described[spec.name].units, "long_name": described[spec.name].long_name,
                      "distribution": spec.distribution.describe() if spec.distribution else "grid values",
                      "group": spec.group or ""}
             data[spec.name] = (("sample",), design.values[spec.name], attrs)
@@ -153,23 +132,23 @@ class Archive:
                                 {"long_name": "Saltelli block (sobol) or trajectory (morris) of the sample"})
         data["design_role"] = (("sample",), design.role.astype(object),
                                {"long_name": "role of the sample in its Saltelli block (A, B, AB<k>, BA<k>)"})
-        out_meta = _output_meta(runner)
-        for dim, values in out_meta["coords"].items():
-            coords[dim] = values
-        for name, (dims, attrs) in out_meta["vars"].items():
-            shape = (n,) + tuple(len(coords[d]) for d in dims)
-            chunks = (chunk,) + tuple(len(coords[d]) for d in dims)
-            data[name] = (("sample",) + dims, da.full(shape, np.nan, chunks=chunks), attrs)
+        outputs = model.outputs()
+        coords.update(model.output_coords())
+        for name, var in outputs.items():
+            shape = (n,) + tuple(len(coords[d]) for d in var.dims)
+            chunks = (chunk,) + tuple(len(coords[d]) for d in var.dims)
+            data[name] = (("sample",) + var.dims, da.full(shape, np.nan, chunks=chunks),
+                          {"units": var.units, "long_name": var.long_name})
         data["status"] = (("sample",), np.zeros(n, dtype=np.int8),
-                          {"long_name": "evaluation status", "flag_values": [0, 1, 2, 3],
-                           "flag_meanings": STATUS_MEANINGS})
+                          {"long_name": "evaluation status", "flag_values": FLAG_VALUES,
+                           "flag_meanings": FLAG_MEANINGS})
         data["error"] = (("sample",), np.full(n, "", dtype=object),
                          {"long_name": "why the sample failed or is invalid ('' when ok)"})
         data["wall_time"] = (("sample",), da.full(n, np.nan, chunks=chunk),
                              {"long_name": "evaluation wall time per sample (chunk time / samples)", "units": "s"})
         data["worker"] = (("sample",), np.full(n, "", dtype=object),
                           {"long_name": "host:pid of the process that evaluated the sample"})
-        hashed = sorted(set([i.name for i in study.inputs] + list(runner.output_names) + list(HASHED_PER_SAMPLE)))
+        hashed = sorted(set([i.name for i in study.inputs] + list(outputs) + list(HASHED_PER_SAMPLE)))
         coords["hashed"] = np.array(hashed, dtype=object)
         data["chunk_hash"] = (("chunk", "hashed"), np.full((n_chunks, len(hashed)), "", dtype=object),
                               {"long_name": "sha256 of each variable's values in the chunk, written with the chunk "
@@ -182,16 +161,17 @@ class Archive:
             if "sample" in var.dims and not hasattr(var.data, "chunks"):
                 var.encoding["chunks"] = tuple(chunk if d == "sample" else var.sizes[d] for d in var.dims)
         ds["chunk_hash"].encoding["chunks"] = (1, len(hashed))
-        ds.attrs.update(_provenance(study, runner, n, command))
+        ds.attrs.update(_provenance(study, model, n, command))
         ds.attrs[STATE_KEY] = "template"
         ds.to_zarr(tmp, mode="w-", compute=False, consolidated=False, zarr_format=3)
         arch = cls(tmp, read_only=False)
         arch.set_attrs({STATE_KEY: "ready"})
+        checkpoints.reached("template", path)
         os.replace(tmp, path)
         return cls(path, read_only=False)
 
     @classmethod
-    def open(cls, path: str | Path, *, read_only: bool = True) -> "Archive":
+    def open(cls, path: str | Path, *, read_only: bool = True) -> Archive:
         path = Path(path)
         if not (path / "zarr.json").is_file():
             raise ArchiveError(f"{path} is not a gearuq archive (no zarr.json)")
@@ -261,7 +241,7 @@ class Archive:
         return tuple(self._array(name).shape)
 
     # -- writing ------------------------------------------------------------------------------------------------
-    def write_chunk(self, chunk: int, values: Mapping[str, NDArray[Any]], faults: "_Faults | None" = None) -> None:
+    def write_chunk(self, chunk: int, values: Mapping[str, NDArray[Any]]) -> None:
         """Write one chunk's outputs and per-sample records, then its hash, then its status (the commit)."""
         if self.read_only:
             raise ArchiveError(f"{self.path} is open read-only")
@@ -272,16 +252,15 @@ class Archive:
             self._cache["hashed"] = [str(x) for x in self._array("hashed")[...]]
         digests = [chunk_digest(values[name] if name in values else self._array(name)[sl])
                    for name in self._cache["hashed"]]
+        checkpoints.reached("chunk_write", self.path)
         for j, name in enumerate(names):
             self._array(name)[sl] = values[name]
-            if faults is not None and j == len(names) // 2:
-                faults.hit("mid_write")
+            if j == len(names) // 2:
+                checkpoints.reached("mid_write", self.path)
         self._array("chunk_hash")[chunk:chunk + 1] = np.array([digests], dtype=object)
-        if faults is not None:
-            faults.hit("before_status")
+        checkpoints.reached("before_status", self.path)
         self._array("status")[sl] = values["status"]
-        if faults is not None:
-            faults.hit("after_chunk")
+        checkpoints.reached("after_chunk", self.path)
 
     def write_dataset(self, ds, *, drop: tuple[str, ...] = ()) -> None:
         """Add or replace non-sample variables (the analysis) with xarray."""
@@ -343,7 +322,7 @@ class Archive:
         attrs = self.attrs
         history = list(attrs.get("extensions", []))
         if not history or history[-1].get("to") != n_new:
-            history.append({"from": int(attrs.get("n_samples", n_old)), "to": n_new, "at": _now()})
+            history.append({"from": int(attrs.get("n_samples", n_old)), "to": n_new, "at": now()})
         self.set_attrs({"n_samples": n_new, "samples": study.samples, "extensions": history,
                         "n_evaluations": n_new, "extending_to": 0})
         self._forget()
@@ -371,42 +350,8 @@ def _dims(arr) -> tuple[str, ...]:
     return tuple(names or ())
 
 
-def _cf_unit(unit: str) -> str:
-    return {"-": "1", "um": "um"}.get(unit, unit)
-
-
-def _input_long_name(study: Study, name: str) -> str:
-    if study.model.is_gear:
-        from ..physics.params import parameter_info
-
-        info = parameter_info(name)
-        return f"{info.description} ({info.symbol})"
-    spec = next(i for i in study.inputs if i.name == name)
-    return spec.description or name
-
-
-def _output_meta(runner: ModelRunner) -> dict[str, Any]:
-    if runner.entry is not None:
-        return {"coords": {}, "vars": {n: ((), {"units": "1", "long_name": f"output {n} of {runner.entry}"})
-                                       for n in runner.outputs}}
-    from ..physics.chain import OUTPUTS, output_coords
-
-    coords = output_coords(runner.config)
-    used: dict[str, Any] = {}
-    out: dict[str, Any] = {}
-    for name in runner.output_names:
-        info = OUTPUTS[name]
-        for d in info.dims:
-            used[d] = coords[d]
-        out[name] = (info.dims, {"units": info.unit, "long_name": info.long_name})
-    return {"coords": used, "vars": out}
-
-
-def _provenance(study: Study, runner: ModelRunner, n: int, command: str) -> dict[str, Any]:
-    fixed: dict[str, Any] = {}
-    if runner.config is not None:
-        fixed = {k: (v if not isinstance(v, float) or np.isfinite(v) else str(v))
-                 for k, v in runner.config.as_dict().items()}
+def _provenance(study: Study, model: Model, n: int, command: str) -> dict[str, Any]:
+    about = model.provenance()
     return {
         "title": f"gearuq study {study.name!r}",
         "Conventions": "CF-1.11",
@@ -423,21 +368,21 @@ def _provenance(study: Study, runner: ModelRunner, n: int, command: str) -> dict
         "seed": study.seed,
         "design_seed": design_seed(study),
         "bootstrap_seed": bootstrap_seed(study),
-        "model": runner.entry or "gearuq.physics.chain:evaluate_chain",
-        "preset": study.model.preset if study.model.is_gear else "",
-        "model_parameters": dict(sorted(fixed.items())),
-        "model_options": dict(sorted(dict(study.model.options).items())),
+        "model": about["model"],
+        "preset": about["preset"],
+        "model_parameters": about["model_parameters"],
+        "model_options": about["model_options"],
         "inputs": [i.name for i in study.inputs],
         "factors": list(study.factors),
         "groups": list(study.groups) if study.groups else [],
-        "outputs": list(runner.output_names),
+        "outputs": list(model.outputs()),
         "analysed_outputs": list(study.outputs),
         "n_samples": n,
         "n_evaluations": n,
         "versions": versions(),
         "platform": platform.platform(),
         "machine": platform.machine(),
-        "created": _now(),
-        "history": f"{_now()} created by: {command}" if command else f"{_now()} created",
+        "created": now(),
+        "history": f"{now()} created by: {command}" if command else f"{now()} created",
         "runs": [],
     }

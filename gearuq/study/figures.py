@@ -27,6 +27,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
+from .status import Status
+
 __all__ = [
     "STYLE", "COLORS", "STATUS_COLORS", "style", "FigureRecord", "FigureSet", "UnitScale", "unit_scale",
     "quantity_label", "short_name", "format_value", "agg_figure", "new_figure", "log_axis", "sobol_figures",
@@ -35,7 +37,8 @@ __all__ = [
 
 #: Okabe-Ito colours (colour-blind safe), in the order of the property cycle.
 COLORS = ("#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#F0E442", "#000000")
-STATUS_COLORS = {"ok": "#0072B2", "invalid": "#D55E00", "failed": "#7F7F7F", "pending": "#BBBBBB"}
+STATUS_COLORS = {Status.OK.meaning: "#0072B2", Status.INVALID.meaning: "#D55E00", Status.FAILED.meaning: "#7F7F7F",
+                 Status.PENDING.meaning: "#BBBBBB"}
 
 #: The one style of every report figure.
 STYLE: dict[str, Any] = {
@@ -482,7 +485,7 @@ def moments_figures(ds, figs: FigureSet, units: dict[str, str]) -> list[FigureRe
 
 
 def _status_masks(status: NDArray[np.int8]) -> dict[str, NDArray[np.bool_]]:
-    return {"ok": status == 1, "invalid": status == 3, "failed": status == 2}
+    return {s.meaning: status == s for s in (Status.OK, Status.INVALID, Status.FAILED)}
 
 
 def scatter_figure(figs: FigureSet, output: str, y: NDArray[np.float64], y_unit: str,

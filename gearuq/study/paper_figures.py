@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .figures import COLORS, FigureRecord, FigureSet, UnitScale, agg_figure, format_value, new_figure, unit_scale
+from .status import Status
 
 __all__ = ["Claim", "PaperFigure", "is_paper_grid", "paper_figures", "PAPER_SERIES", "VERDICTS"]
 
@@ -98,8 +99,6 @@ def _pct(a: float, b: float) -> str:
 class _Grid:
     """The samples of a paper-grid archive by (Ra, N), with the arrays loaded once."""
 
-    STATUS = {0: "pending", 1: "ok", 2: "failed", 3: "invalid"}
-
     def __init__(self, ds) -> None:
         self.ds = ds
         self.ra = np.asarray(ds["Ra"].values, dtype=float)
@@ -138,7 +137,7 @@ class _Grid:
         return bool(np.isclose(self.ns, n, atol=1.0).any())
 
     def ok(self, i: int) -> bool:
-        return self.status[i] == 1
+        return bool(self.status[i] == Status.OK)
 
     def label(self, i: int, *, ra: bool = True, n: bool = True) -> str:
         parts = []
@@ -147,7 +146,7 @@ class _Grid:
         if n:
             parts.append(f"N = {_n_text(self.n[i])}")
         text = ", ".join(parts)
-        return text if self.ok(i) else f"{text} ({self.STATUS.get(int(self.status[i]), '?')})"
+        return text if self.ok(i) else f"{text} ({Status.meaning_of(self.status[i])})"
 
 
 def _linestyle(i: int, g: _Grid) -> dict[str, Any]:

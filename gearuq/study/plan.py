@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .execute import ModelRunner
+from .models import model_for
 from .sampling import build_design, sample_seeds
 from .schema import Study
 
@@ -61,17 +61,17 @@ def plan_study(study: Study, *, pilot: int = 16, workers: int | None = None, sch
     n = len(design)
     sched = scheduler or study.execution.scheduler
     w = 1 if sched == "synchronous" else (workers or study.execution.workers or os.cpu_count() or 1)
-    runner = ModelRunner.from_study(study)
+    model = model_for(study)
     # pilot samples spread over the design, so that costly corners are represented
     take = np.unique(np.linspace(0, n - 1, min(pilot, n)).astype(int))
     inputs = {k: v[take] for k, v in design.values.items()}
-    if runner.needs_surface_seed():
-        inputs["surface_seed"] = sample_seeds(study, take)
+    if model.seed_input is not None:
+        inputs[model.seed_input] = sample_seeds(study, take)
     t0 = time.perf_counter()
-    runner({k: v[:1] for k, v in inputs.items()})
+    model.evaluate({k: v[:1] for k, v in inputs.items()})
     first = time.perf_counter() - t0
     t0 = time.perf_counter()
-    outputs, _ = runner(inputs)
+    outputs = model.evaluate(inputs).outputs
     per = (time.perf_counter() - t0) / len(take)
     evaluation = n * per / (w * (PARALLEL_EFFICIENCY if w > 1 else 1.0))
     analysis = 0.0

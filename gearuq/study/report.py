@@ -30,7 +30,6 @@ import numpy as np
 
 from .archive import Archive
 from .errors import ArchiveError
-from .execute import Status
 from .figures import (
     PNG_DPI,
     FigureRecord,
@@ -46,11 +45,11 @@ from .figures import (
     unit_scale,
 )
 from .paper_figures import VERDICTS, PaperFigure, is_paper_grid, paper_figures
+from .status import Status, status_counts
 
 __all__ = ["make_report", "FIGURES_DIR"]
 
 FIGURES_DIR = "figures"
-STATUS_NAMES = {Status.PENDING: "pending", Status.OK: "ok", Status.FAILED: "failed", Status.INVALID: "invalid"}
 MAX_BAD_ROWS = 200
 DISPLAY_DPI = 110
 
@@ -253,7 +252,7 @@ class _Page:
         return preset(self.a["preset"]) if self.a.get("preset") else None
 
     def counts(self) -> dict[str, int]:
-        return {name: int((self.status == code).sum()) for code, name in STATUS_NAMES.items()}
+        return status_counts(self.status)
 
     def unit(self, name: str) -> str:
         return str(self.ds[name].attrs.get("units", "")) if name in self.ds else ""
@@ -467,7 +466,7 @@ class _Page:
         rows = []
         for i in range(self.status.size):
             row = [f"{scales[c](values[c][i]).item():.4g}" for c in cols]
-            row.insert(n_in, STATUS_NAMES.get(int(self.status[i]), "?"))
+            row.insert(n_in, Status.meaning_of(self.status[i]))
             rows.append(row)
         return ("<h3>Grid</h3><p>Every sample of the grid with its scalar outputs (units as in the header).</p>"
                 '<div class="wide">' + _table(header, rows, "num") + "</div>")
@@ -481,7 +480,7 @@ class _Page:
         ins = {name: np.asarray(self.ds[name].values, dtype=float) for name in self.varying if name in self.ds}
         rows = []
         for i in bad[:MAX_BAD_ROWS]:
-            rows.append([int(i), STATUS_NAMES.get(int(self.status[i]), "?")]
+            rows.append([int(i), Status.meaning_of(self.status[i])]
                         + [format_value(float(v[i]), self.unit(n)) for n, v in ins.items()] + [str(errors[i])])
         more = f"<p>… and {bad.size - MAX_BAD_ROWS} more.</p>" if bad.size > MAX_BAD_ROWS else ""
         c = self.counts()

@@ -6,11 +6,8 @@ the archive as an xarray Dataset.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import platform
 import shutil
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,12 +15,18 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .archive import Archive, _Faults, _now, archive_path, versions
-from .errors import ArchiveError, EXIT_INCOMPLETE, EXIT_OK
-from .execute import ChunkResult, ModelRunner, Status, Task, run_chunks, status_counts
+from . import checkpoints
+from .archive import Archive, archive_path, now, versions
+from .errors import EXIT_INCOMPLETE, EXIT_OK, ArchiveError
+from .execute import ChunkResult
+from .lock import writer_lock
+from .models import model_for
+from .progress import Progress
 from .sampling import build_design, sample_seeds
+from .schedulers import Task, run_chunks
 from .schema import Study, load_study
 from .sensitivity import ANALYSIS_DIMS, ANALYSIS_VARIABLES, analyse
+from .status import Status, status_counts
 
 __all__ = ["run_study", "RunSummary", "analyse_archive", "load_study"]
 
@@ -41,76 +44,6 @@ class RunSummary:
     @property
     def exit_status(self) -> int:
         return EXIT_OK if self.counts.get("failed", 0) + self.counts.get("invalid", 0) == 0 else EXIT_INCOMPLETE
-
-
-class Progress:
-    """A one-line progress bar on stderr: samples done, rate, time left."""
-
-    def __init__(self, total: int, quiet: bool, stream: TextIO | None = None) -> None:
-        self.total = max(total, 1)
-        self.quiet = quiet
-        self.stream = stream or sys.stderr
-        self.done = 0
-        self.t0 = time.perf_counter()
-        self.last = 0.0
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-
-    def update(self, n: int) -> None:
-        self.done += n
-        now = time.perf_counter()
-        if self.quiet or (now - self.last < (0.2 if self.tty else 2.0) and self.done < self.total):
-            return
-        self.last = now
-        elapsed = now - self.t0
-        rate = self.done / elapsed if elapsed > 0 else 0.0
-        left = (self.total - self.done) / rate if rate > 0 else float("inf")
-        width = 30
-        fill = int(width * self.done / self.total)
-        bar = "#" * fill + "." * (width - fill)
-        line = (f"[{bar}] {self.done}/{self.total} samples  {rate:,.0f}/s  "
-                f"{'left ' + _dur(left) if self.done < self.total else 'done in ' + _dur(elapsed)}")
-        end = "\r" if self.tty and self.done < self.total else "\n"
-        print(line, end=end, file=self.stream, flush=True)
-
-    def message(self, text: str) -> None:
-        if not self.quiet:
-            print(text, file=self.stream, flush=True)
-
-
-def _dur(s: float) -> str:
-    if s == float("inf"):
-        return "?"
-    return f"{s:.0f} s" if s < 120 else f"{s / 60:.1f} min"
-
-
-@contextlib.contextmanager
-def _writer_lock(path: Path):
-    """Hold ``NAME.zarr.lock`` beside the archive for the whole run: one writer per archive.
-
-    flock is released by the kernel when the holder dies, so a killed run never leaves a stale lock.
-    """
-    try:
-        import fcntl
-    except ImportError:  # no flock on this platform: run without the guard
-        yield
-        return
-    lock = path.with_name(path.name + ".lock")
-    with open(lock, "a+") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.seek(0)
-            holder = handle.read().strip() or "another process"
-            raise ArchiveError(f"{path} is being written by another gearuq run ({holder}); wait for it to finish, "
-                               "or choose another --out folder") from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"pid {os.getpid()} on {platform.node()}, since {_now()}\n")
-        handle.flush()
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _check_identity(arch: Archive, study: Study, force: bool) -> None:
@@ -168,15 +101,16 @@ def execute_study(study: Study | str | Path, *, out: str | Path = "results", sch
         study = load_study(study)
     path = archive_path(study, out)
     Path(out).mkdir(parents=True, exist_ok=True)
-    with _writer_lock(path):
+    with writer_lock(path):
         return _execute(study, path, t_start, scheduler=scheduler, workers=workers, resume=resume, extend=extend,
                         force=force, quiet=quiet, command=command, stream=stream)
 
 
 def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None, workers: int | None, resume: bool,
              extend: bool, force: bool, quiet: bool, command: str, stream: TextIO | None) -> RunSummary:
+    checkpoints.reached("run_start", path)
     progress = Progress(0, quiet, stream)
-    runner = ModelRunner.from_study(study)
+    model = model_for(study)
     if extend and study.design != "sobol":
         raise ArchiveError(f"--extend applies to design 'sobol' (doubling N); this study is {study.design!r}")
     arch: Archive
@@ -186,7 +120,7 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
                                "or --force to replace it")
         if force and not (resume or extend):
             shutil.rmtree(path)
-            arch = Archive.create(path, study, build_design(study), runner, command=command)
+            arch = Archive.create(path, study, build_design(study), model, command=command)
             progress.message(f"replaced {path}")
         else:
             arch = Archive.open(path, read_only=False)
@@ -213,7 +147,8 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
     else:
         if extend:
             raise ArchiveError(f"--extend: {path} does not exist; run the study first")
-        arch = Archive.create(path, study, build_design(study), runner, command=command)
+        arch = Archive.create(path, study, build_design(study), model, command=command)
+    checkpoints.reached("archive_ready", path)
     # the design as stored (extensions included) defines the work
     n = arch.n_samples
     status = arch.read("status")
@@ -227,8 +162,8 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
         values = {name: arch.read(name, sl) for name in names_in}
         local = idx - sl.start
         inputs = {k: np.asarray(v[local], dtype=float) for k, v in values.items()}
-        if runner.needs_surface_seed():
-            inputs["surface_seed"] = sample_seeds(study, idx)
+        if model.seed_input is not None:
+            inputs[model.seed_input] = sample_seeds(study, idx)
         tasks.append(Task(int(chunk), idx, inputs))
     sched = scheduler or study.execution.scheduler
     n_workers = workers or study.execution.workers
@@ -239,44 +174,46 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
         where = f"local, {actual_workers} workers" if sched == "local" else sched
         progress.message(f"{study.name}: {todo.size} of {n} samples to evaluate in {len(tasks)} chunks "
                          f"({where}) -> {path}")
-    run_record = {"start": _now(), "command": command, "scheduler": sched, "workers": actual_workers,
+    run_record = {"start": now(), "command": command, "scheduler": sched, "workers": actual_workers,
                   "samples_to_evaluate": int(todo.size)}
-    faults = _Faults()
     evaluated = 0
     timing: dict[str, float] = {"setup": time.perf_counter() - t_start}
     compute = write = 0.0
     t_eval = time.perf_counter()
     try:
-        for task, result in run_chunks(runner, tasks, scheduler=sched, workers=n_workers, timings=timing):
+        for task, result in run_chunks(model, tasks, scheduler=sched, workers=n_workers, timings=timing):
             t_w = time.perf_counter()
-            _write_result(arch, task, result, faults)
+            _write_result(arch, task, result)
             write += time.perf_counter() - t_w
             compute += float(np.nansum(result.wall_time))
             evaluated += len(task.index)
             progress.update(len(task.index))
     except KeyboardInterrupt:
         progress.message(f"\ninterrupted; the archive is consistent: continue with --resume ({path})")
-        run_record.update({"end": _now(), "evaluated": evaluated, "interrupted": True})
+        run_record.update({"end": now(), "evaluated": evaluated, "interrupted": True})
         arch.set_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record]})
         raise
     timing["evaluation"] = time.perf_counter() - t_eval - timing.get("cluster_start", 0.0)
     timing["model_compute"] = compute  # summed over workers
     timing["archive_writes"] = write
     t_an = time.perf_counter()
+    checkpoints.reached("analysis", path)
     summary_notes = analyse_archive(arch, study)
+    checkpoints.reached("analysis_written", path)
     timing["analysis"] = time.perf_counter() - t_an
     status = arch.read("status")
     counts = status_counts(status)
-    run_record.update({"end": _now(), "evaluated": evaluated, "seconds": round(time.perf_counter() - t_start, 3),
+    run_record.update({"end": now(), "evaluated": evaluated, "seconds": round(time.perf_counter() - t_start, 3),
                        "timing": {k: round(v, 4) for k, v in timing.items()},
                        **{f"n_{k}": v for k, v in counts.items()}})
     attrs = arch.attrs
     runs = list(attrs.get("runs", [])) + [run_record]
-    arch.set_attrs({"runs": runs, "finished": _now(), "status_counts": counts, "versions_last_run": versions()})
+    arch.set_attrs({"runs": runs, "finished": now(), "status_counts": counts, "versions_last_run": versions()})
+    checkpoints.reached("run_end", path)
     return RunSummary(path, counts, evaluated, summary_notes, time.perf_counter() - t_start)
 
 
-def _write_result(arch: Archive, task: Task, result: ChunkResult, faults: _Faults) -> None:
+def _write_result(arch: Archive, task: Task, result: ChunkResult) -> None:
     """Merge a chunk result into the stored chunk (other samples of the chunk keep their values) and write it."""
     size = arch.chunk_size
     n = arch.n_samples
@@ -305,7 +242,7 @@ def _write_result(arch: Archive, task: Task, result: ChunkResult, faults: _Fault
                 arr = arr.astype(object)
         arr[local] = new
         values[name] = arr
-    arch.write_chunk(task.chunk, values, faults)
+    arch.write_chunk(task.chunk, values)
 
 
 def analyse_archive(arch: Archive, study: Study) -> list[str]:

@@ -17,9 +17,10 @@ import json
 import math
 import re
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from ..physics.params import PRESETS, parameter_table
 from .distributions import DISTRIBUTIONS, Distribution, make_distribution
@@ -174,7 +175,7 @@ class Study:
         return evaluation_count(self.design, self.samples, len(self.factors), self.second_order,
                                 [len(i.values or ()) for i in self.varying])
 
-    def with_samples(self, samples: int) -> "Study":
+    def with_samples(self, samples: int) -> Study:
         """The same study with another base sample count (``run --extend``)."""
         content = json.loads(json.dumps(self.content))
         content["study"]["samples"] = samples

@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .execute import Status, status_counts
 from .sampling import bootstrap_seed, salib_problem
 from .schema import Study
+from .status import Status, status_counts
 
 __all__ = ["analyse", "AnalysisResult", "usable_rows", "QUANTILES"]
 

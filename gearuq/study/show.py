@@ -9,7 +9,7 @@ from typing import TextIO
 import numpy as np
 
 from .archive import Archive
-from .execute import Status, status_counts
+from .status import Status, status_counts
 
 __all__ = ["show", "summary_lines"]
 
@@ -98,9 +98,8 @@ def summary_lines(path: Path) -> list[str]:
         lines.append(head)
         units = "  ".join(f"{'[' + ds[c].attrs.get('units', '') + ']':>14}" for c in inputs + outs) + f"  {'':>14}"
         lines.append(units)
-        meanings = ["pending", "ok", "failed", "invalid"]
         for i in range(status.size):
-            row = [f"{float(ds[c].values[i]):>14.5g}" for c in inputs + outs] + [f"{meanings[status[i]]:>14}"]
+            row = [f"{float(ds[c].values[i]):>14.5g}" for c in inputs + outs] + [f"{Status.meaning_of(status[i]):>14}"]
             lines.append("  ".join(row))
     if a.get("extensions"):
         ext = a["extensions"] if isinstance(a["extensions"], list) else json.loads(a["extensions"])

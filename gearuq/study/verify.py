@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from .archive import Archive, chunk_digest
-from .execute import Status
 from .schema import parse_study
 from .sensitivity import ANALYSIS_VARIABLES, analyse
+from .status import Status
 
 __all__ = ["Mismatch", "verify_archive", "VerifyReport"]
 

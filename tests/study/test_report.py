@@ -18,6 +18,7 @@ from gearuq.study.errors import ArchiveError
 from gearuq.study.report import make_report
 from gearuq.study.run import run_study
 
+from .. import _timing
 from .conftest import user_study_text
 
 CHROMIUM = "/usr/bin/chromium"
@@ -224,7 +225,7 @@ def _chromium() -> str:
 
 def _run_chromium(binary: str, profile: Path, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run([binary, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *args], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=_timing.bound(80))
 
 
 @pytest.mark.slow

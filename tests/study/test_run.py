@@ -4,7 +4,6 @@ import os
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -14,10 +13,11 @@ from numpy.testing import assert_allclose
 
 from gearuq.cli import main
 from gearuq.study.archive import Archive
-from gearuq.study.execute import Status
 from gearuq.study.run import execute_study, run_study
 from gearuq.study.schema import load_study
+from gearuq.study.status import Status
 
+from .. import _faults, _timing
 from .conftest import user_study_text
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -78,14 +78,14 @@ def test_interrupted_run_resumes_to_the_same_archive_without_reevaluating(write_
     env = {**ENV, "GEARUQ_FAULT": "after_chunk:3", "GEARUQ_TEST_CALLS": str(calls),
            "GEARUQ_FAULT_MARK": str(tmp_path / "fired")}
     out = tmp_path / "res"
-    r = subprocess.run([sys.executable, "-m", "gearuq", "run", str(path), "--out", str(out), "--quiet"], env=env,
+    r = subprocess.run(_faults.command("run", str(path), "--out", str(out), "--quiet"), env=env,
                        capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == -9 and (tmp_path / "fired").exists()
+    assert r.returncode == -9 and (tmp_path / "fired").read_text() == "after_chunk:3 between chunks\n"
     status = Archive.open(out / "u.zarr").read("status")
     assert (status == Status.OK).sum() == 24
     first = calls.read_text().split()
     env.pop("GEARUQ_FAULT")
-    r = subprocess.run([sys.executable, "-m", "gearuq", "run", str(path), "--out", str(out), "--quiet", "--resume"],
+    r = subprocess.run(_faults.command("run", str(path), "--out", str(out), "--quiet", "--resume"),
                        env=env, capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     second = calls.read_text().split()[len(first):]
@@ -239,15 +239,14 @@ def test_existing_dask_cluster_gives_the_local_results(small_sobol, tmp_path):
     procs = [subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], env=ENV,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        time.sleep(1.0)
         for _ in range(2):
             procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
                                            "--nthreads", "1", "--no-dashboard"], env=ENV, cwd=ROOT,
                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         from dask.distributed import Client
 
-        with Client(address, timeout="30s") as c:
-            c.wait_for_workers(2, timeout=60)
+        with Client(address, timeout=f"{_timing.bound(20):.0f}s") as c:  # the scheduler may still be starting
+            c.wait_for_workers(2, timeout=_timing.bound(40))
         path = small_sobol(samples=8, chunk=8)
         remote = run_study(path, out=tmp_path / "remote", scheduler=address, quiet=True)
         local = run_study(path, out=tmp_path / "local", scheduler="synchronous", quiet=True)
@@ -258,7 +257,7 @@ def test_existing_dask_cluster_gives_the_local_results(small_sobol, tmp_path):
         for p in procs[::-1]:
             p.terminate()
         for p in procs:
-            p.wait(timeout=20)
+            p.wait(timeout=_timing.bound(15))
 
 
 def test_a_second_writer_is_refused_while_a_run_holds_the_archive(write_study, tmp_path, capsys):
