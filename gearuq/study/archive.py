@@ -39,12 +39,22 @@ from .sampling import Design, bootstrap_seed, design_seed
 from .schema import Study
 from .status import FLAG_MEANINGS, FLAG_VALUES
 
-__all__ = ["Archive", "archive_path", "versions", "chunk_digest", "FORMAT_VERSION", "HASHED_PER_SAMPLE"]
+__all__ = ["Archive", "open_archive", "archive_path", "versions", "chunk_digest", "FORMAT_VERSION",
+           "HASHED_PER_SAMPLE"]
 
 FORMAT_VERSION = 1
 STATE_KEY = "gearuq_state"
 PER_SAMPLE = ("status", "error", "wall_time", "worker")
 HASHED_PER_SAMPLE = ("status", "error")
+
+
+def open_archive(path: str | Path) -> Any:
+    """The archive at ``path`` (``OUT/NAME.zarr``) as a lazy, read-only xarray Dataset.
+
+    The same as ``xarray.open_zarr(path, consolidated=False)``, after checking that ``path`` is a gearuq archive
+    (:class:`~gearuq.study.errors.ArchiveError` otherwise). ``docs/archive-format.md`` describes what it holds.
+    """
+    return Archive.open(path).dataset()
 
 
 def archive_path(study: Study, out_dir: str | Path) -> Path:
