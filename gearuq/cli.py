@@ -29,6 +29,8 @@ EXAMPLES = {
     "verify": "python -m gearuq verify results/sobol.zarr",
     "report": "python -m gearuq report results/sobol.zarr            # -> results/report/sobol/index.html\n"
               "  python -m gearuq report results/paper.zarr --out reports/paper",
+    "schema": "python -m gearuq schema > study.schema.json   # the JSON Schema of a study file, for an editor\n"
+              "  python -m gearuq schema --markdown              # the key tables of docs/study-file.md",
     "params": "python -m gearuq params            # every model parameter\n"
               "  python -m gearuq params --outputs  # every output of the gear chain\n"
               "  python -m gearuq params --markdown # the tables of docs/model-reference.md",
@@ -99,8 +101,16 @@ def _cmd_params(args: argparse.Namespace) -> int:
         for r in rows:
             if r.group != group:
                 continue
-            default = "-" if r.default is None else (f"{r.default:g}" if isinstance(r.default, float) else str(r.default))
+            default = "-" if r.default is None else (f"{r.default:g}" if isinstance(r.default, float)
+                                                     else str(r.default))
             print(f"  {r.name:<32}{r.symbol:<10}{r.unit:<9}{default:<14}{r.range_text():<56}{r.source}")
+    return EXIT_OK
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from .study.schema.render import json_schema_text, markdown_tables
+
+    print(markdown_tables() if args.markdown else json_schema_text(), end="")
     return EXIT_OK
 
 
@@ -197,6 +207,7 @@ COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
     "report": (_cmd_report, "write figures and a self-contained HTML report of an archive (read-only)"),
     "verify": (_cmd_verify, "recompute an archive's chunk hashes and indices; exit 4 on any mismatch (read-only)"),
     "params": (_cmd_params, "list every model parameter (or output) with unit, default, range and source"),
+    "schema": (_cmd_schema, "print the JSON Schema of a study file (for editors) or the key tables of the docs"),
 }
 
 
@@ -246,6 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="report folder (default: report/NAME/ beside the archive NAME.zarr)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     add("verify").add_argument("archive", help="archive folder NAME.zarr")
+    p = add("schema")
+    p.add_argument("--markdown", action="store_true", help="print the key tables (as in docs/study-file.md)")
     p = add("params")
     p.add_argument("--outputs", action="store_true", help="list the outputs instead of the parameters")
     p.add_argument("--markdown", action="store_true", help="print Markdown tables (as in docs/model-reference.md)")

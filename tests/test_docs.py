@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -30,6 +31,8 @@ from gearuq.physics.chain import OUTPUTS, SERIES
 from gearuq.physics.params import PRESETS, parameter_table
 from gearuq.study import schema
 from gearuq.study.distributions import DISTRIBUTIONS
+from gearuq.study.errors import StudyError
+from gearuq.study.schema.render import json_schema_text, markdown_table
 from gearuq.study.status import FLAG_MEANINGS
 
 from . import _timing
@@ -185,13 +188,71 @@ def test_model_reference_output_rows_match_the_code():
 # docs/study-file.md
 
 
+def test_study_file_reference_embeds_the_generated_key_tables():
+    text = read("study-file.md")
+    for section in schema.SECTIONS:
+        embedded = between(text, f"keys:{section.name}").strip("\n")
+        generated = markdown_table(section).strip("\n")
+        if embedded != generated:
+            import difflib
+
+            diff = "\n".join(difflib.unified_diff(generated.splitlines(), embedded.splitlines(), "generated",
+                                                  "docs/study-file.md", lineterm="", n=0))
+            pytest.fail(f"the [{section.name}] key table of docs/study-file.md differs from the key table of the code; "
+                        f"paste the block of `python -m gearuq schema --markdown` between its markers:\n{diff}")
+
+
+def test_the_json_schema_for_editors_is_the_generated_one():
+    committed = (DOCS / "study-file.schema.json").read_text(encoding="utf-8")
+    assert committed == json_schema_text(), "docs/study-file.schema.json is stale: python -m gearuq schema > " \
+                                            "docs/study-file.schema.json"
+
+
+def _study_documents() -> list[tuple[str, dict]]:
+    docs = [(p.name, tomllib.loads(p.read_text())) for p in sorted((ROOT / "studies").glob("*.toml"))]
+    docs += [(f"study-file.md example {j}", tomllib.loads(body))
+             for j, (_, body) in enumerate(code_blocks(read("study-file.md"), "toml")) if "[study]" in body]
+    return docs
+
+
+def test_studies_and_examples_pass_the_json_schema_and_broken_ones_do_not():
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(json.loads(json_schema_text()))
+    docs = _study_documents()
+    assert len(docs) >= 8
+    for name, doc in docs:
+        errors = [e.message for e in validator.iter_errors(doc)]
+        assert not errors, (name, errors)
+    base = tomllib.loads((ROOT / "studies" / "sobol.toml").read_text())
+    broken = [("study", "nam", "x"), ("study", "samples", "64"), ("study", "design", "sobl"),
+              ("execution", "chunk_size", 0), ("analysis", "confidence_level", 1.0), ("model", "module", -1.0),
+              ("model", "contact_mode", "glued"), ("outputs", "series", ["times"])]
+    for section, key, value in broken:
+        doc = json.loads(json.dumps(base))
+        doc.setdefault(section, {})[key] = value
+        assert list(validator.iter_errors(doc)), (section, key, value)
+        with pytest.raises(StudyError):  # gearuq's own checks refuse it too
+            schema.parse_study(tomli_w_dumps(doc))
+    doc = json.loads(json.dumps(base))
+    doc["inputs"]["D"]["bounds_"] = [1.4, 1.6]
+    assert list(validator.iter_errors(doc))
+
+
+def tomli_w_dumps(doc: dict) -> str:
+    import tomli_w
+
+    return tomli_w.dumps(doc)
+
+
 def test_study_file_reference_documents_every_key_and_choice():
     text = read("study-file.md")
     missing = []
-    for kind, names in [("[study] key", schema.STUDY_KEYS),
-                        ("[inputs.NAME] key", schema.INPUT_KEYS), ("[outputs] key", schema.OUTPUT_KEYS),
-                        ("[execution] key", schema.EXECUTION_KEYS), ("[analysis] key", schema.ANALYSIS_KEYS),
-                        ("[model] key", schema.MODEL_RESERVED), ("distribution", tuple(DISTRIBUTIONS)),
+    keys = {s.name: s.key_names for s in schema.SECTIONS}
+    for kind, names in [("[study] key", keys["study"]),
+                        ("[inputs.NAME] key", keys["inputs"]), ("[outputs] key", keys["outputs"]),
+                        ("[execution] key", keys["execution"]), ("[analysis] key", keys["analysis"]),
+                        ("[model] key", keys["model"]), ("distribution", tuple(DISTRIBUTIONS)),
                         ("design", schema.DESIGNS), ("on_failure choice", schema.ON_FAILURE),
                         ("scheduler", schema.SCHEDULER_WORDS), ("series", SERIES), ("preset", tuple(PRESETS))]:
         missing += [f"{kind} {n!r}" for n in names if f"`{n}`" not in text]
@@ -201,7 +262,8 @@ def test_study_file_reference_documents_every_key_and_choice():
     # error messages point at "[section]": every section has a heading of its own
     headings = [line[3:] for line in text.splitlines() if line.startswith("## ")]
     for section in schema.SECTIONS:
-        assert any(h.startswith(f"[{section}]") or h.startswith(f"[{section}.") for h in headings), section
+        name = section.name
+        assert any(h.startswith(f"[{name}]") or h.startswith(f"[{name}.") for h in headings), name
 
 
 def test_study_file_distribution_rows_list_exactly_their_keys():
@@ -443,7 +505,8 @@ def test_links_between_the_documents_resolve():
             file, _, anchor = target.partition("#")
             file = file or p.name
             if file not in anchors:
-                bad.append(f"{p.name}: link to {target} (no such document)")
+                if not ((DOCS / file).is_file() and not anchor):  # a linked file that is not Markdown
+                    bad.append(f"{p.name}: link to {target} (no such document)")
             elif anchor and anchor not in anchors[file]:
                 bad.append(f"{p.name}: link to {target} (no such heading)")
     assert not bad, "\n".join(bad)

@@ -203,3 +203,38 @@ def test_fixed_ra_is_checked_and_not_mixed_with_sampled_roughness():
     err = problems(grid.replace("[inputs.torque]\nvalues = [40.0]", "[inputs.Ra]\nvalues = [0.4, 1.6]")
                    .replace("[outputs]", "[model]\nD = 1.5\n[outputs]"))
     assert "Ra is sampled while D or G is fixed under [model]" in str(err)
+
+
+def test_the_spec_dataclasses_hold_exactly_their_sections_keys():
+    import dataclasses
+
+    from gearuq.study.schema import AnalysisSpec, ExecutionSpec
+    from gearuq.study.schema.keys import section
+
+    for cls, name in ((ExecutionSpec, "execution"), (AnalysisSpec, "analysis")):
+        assert [f.name for f in dataclasses.fields(cls)] == list(section(name).key_names), name
+    s = parse_study(BASE)
+    assert s.execution == ExecutionSpec("local", None, 256, 200_000)
+    assert s.analysis == AnalysisSpec(0.95, 1000, "drop", True)
+
+
+def test_a_new_key_is_one_row_of_the_key_table(monkeypatch):
+    """One row makes a key known, type-checked with the usual messages, documented and in the JSON Schema."""
+    import dataclasses
+
+    from gearuq.study.schema import keys, parse, render
+
+    row = keys.Key("analysis", "target_halfwidth", keys.Number(0.0, 1.0, lo_open=True, hi_open=True, example="0.05"),
+                   None, "largest acceptable half-width of any index interval", default_doc="none")
+    sections = tuple(dataclasses.replace(s, keys=s.keys + (row,)) if s.name == "analysis" else s
+                     for s in keys.SECTIONS)
+    monkeypatch.setattr(parse, "SECTIONS", sections)
+    monkeypatch.setattr(render, "SECTIONS", sections)
+    assert parse_study(BASE + "[analysis]\ntarget_halfwidth = 0.05\n")  # known: no 'unknown key'
+    msg = str(problems(BASE + "[analysis]\ntarget_halfwidth = 2\n"))
+    assert "[analysis.target_halfwidth] must be between 0 and 1 (exclusive); got 2; allowed: e.g. 0.05" in msg
+    msg = str(problems(BASE + "[analysis]\ntarget_halfwidt = 0.05\n"))
+    assert "[analysis.target_halfwidt] unknown key; allowed: did you mean 'target_halfwidth'?" in msg
+    assert "| `target_halfwidth` | number | none | strictly between 0 and 1 |" in render.markdown_tables()
+    prop = render.json_schema()["properties"]["analysis"]["properties"]["target_halfwidth"]
+    assert prop["exclusiveMinimum"] == 0.0 and prop["exclusiveMaximum"] == 1.0

@@ -1,0 +1,514 @@
+"""The study file's keys, as data: one :class:`Key` row per key, one :class:`Section` per table.
+
+Each row says the key's type and allowed values (a :class:`ValueType`, which checks a value and says what went
+wrong in the words of every study-file error), its default, its units, the rules that depend on other keys (in
+words: they are checked by :mod:`~gearuq.study.schema.checks`), what it means, and the heading of
+``docs/study-file.md`` that documents it. The structural checks (:mod:`~gearuq.study.schema.parse`), the key
+tables of the docs and the JSON Schema for editors (:mod:`~gearuq.study.schema.render`) are all generated from
+this table: a new key is one row here (and, when it depends on other keys, one rule in ``checks``).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from ...physics.chain import SERIES
+from ...physics.params import PRESETS
+from ..distributions import DISTRIBUTIONS
+
+__all__ = ["ValueType", "Text", "Integer", "Number", "Boolean", "Table", "Interval", "NumberList", "TextList",
+           "Key", "FreeKeys", "Section", "SECTIONS", "KEYS", "INVALID", "DESIGNS", "RANDOM_DESIGNS", "ON_FAILURE",
+           "SCHEDULER_WORDS", "REQUIRED", "show", "closest", "section"]
+
+DESIGNS = ("sobol", "grid", "lhs", "morris", "mc")
+RANDOM_DESIGNS = ("sobol", "lhs", "morris", "mc")
+SCHEDULER_WORDS = ("local", "synchronous")
+ON_FAILURE = ("drop", "refuse", "keep_invalid")
+REFERENCE = "docs/study-file.md"
+
+NAME_RE = re.compile(r"^(?!.*\.\.)[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+IDENT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")
+ENTRY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_]*$")
+SCHEDULER_RE = re.compile(r"^(local|synchronous|(tcp|tls|ucx|inproc)://[A-Za-z0-9_.\-\[\]:]+)$")
+
+
+class _Invalid:
+    """The value of a key that failed its check (the problem is recorded; rules that need the key skip it)."""
+
+    def __repr__(self) -> str:
+        return "INVALID"
+
+
+INVALID: Any = _Invalid()
+Report = Callable[[str, str, str], None]  # (key, message, allowed)
+
+
+def show(v: Any) -> str:
+    """A value as messages quote it: its repr, cut to about 60 characters."""
+    text = repr(v)
+    return (text[:60] + "...") if len(text) > 63 else text
+
+
+def closest(word: str, choices: tuple[str, ...] | list[str]) -> str | None:
+    """The choice a misspelt ``word`` most likely meant, or None."""
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+def _g(v: float) -> str:
+    return f"{v:g}"
+
+
+# -- value types ---------------------------------------------------------------------------------------------------
+
+class ValueType:
+    """A key's type and allowed values: :meth:`check` a value, :attr:`doc` and :meth:`allowed_doc` describe it,
+    :meth:`json_schema` gives it to editors."""
+
+    doc = ""
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        """``v`` as checked (INVALID after reporting the problem with ``bad``)."""
+        raise NotImplementedError
+
+    def allowed_doc(self) -> str:
+        return ""
+
+    def json_schema(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Text(ValueType):
+    """A string: any, one of ``choices``, or matching ``pattern`` (then ``invalid`` words the message)."""
+
+    choices: tuple[str, ...] = ()
+    pattern: re.Pattern[str] | None = None
+    invalid: str = "{value!r} is not allowed"
+    hint: str = ""  # what is allowed, in words (pattern strings)
+    doc = "string"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if type(v) is not str:
+            bad(key, f"must be a string; got {show(v)}", ", ".join(repr(c) for c in self.choices))
+            return INVALID
+        if self.choices and v not in self.choices:
+            near = closest(v, self.choices)
+            bad(key, f"{v!r} is not allowed", (f"did you mean {near!r}? " if near else "") + "one of "
+                + ", ".join(repr(c) for c in self.choices))
+            return INVALID
+        if self.pattern is not None and not self.pattern.match(v):
+            bad(key, self.invalid.format(value=v), self.hint)
+            return INVALID
+        return v
+
+    def allowed_doc(self) -> str:
+        if self.choices:
+            return ", ".join(f"`{c}`" for c in self.choices)
+        return self.hint
+
+    def json_schema(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": "string"}
+        if self.choices:
+            out["enum"] = list(self.choices)
+        if self.pattern is not None:
+            out["pattern"] = self.pattern.pattern
+        return out
+
+
+@dataclass(frozen=True)
+class Integer(ValueType):
+    """An integer (a TOML integer: not a float, not a boolean) in ``lo .. hi`` (``hi`` None: no upper limit)."""
+
+    lo: int | None = None
+    hi: int | None = None
+    hi_doc: str = ""  # how the docs write hi (e.g. '2^40')
+    doc = "integer"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if type(v) is not int:
+            bad(key, f"must be an integer; got {show(v)}", "")
+            return INVALID
+        if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
+            rng = f">= {self.lo}" if self.hi is None else f"{self.lo} to {self.hi}"
+            bad(key, f"must be {rng}; got {v}", "")
+            return INVALID
+        return v
+
+    def allowed_doc(self) -> str:
+        if self.hi is None:
+            return f">= {self.lo}" if self.lo is not None else ""
+        return f"{self.lo} to {self.hi_doc or self.hi}"
+
+    def json_schema(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": "integer"}
+        if self.lo is not None:
+            out["minimum"] = self.lo
+        if self.hi is not None:
+            out["maximum"] = self.hi
+        return out
+
+
+@dataclass(frozen=True)
+class Number(ValueType):
+    """A finite number (integer or float), optionally above ``lo`` / below ``hi``, each bound open or closed."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    example: str = ""
+    doc = "number"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if type(v) not in (int, float):
+            bad(key, f"must be a number; got {show(v)}", "")
+            return INVALID
+        if not math.isfinite(v):
+            bad(key, f"must be finite; got {v}", "")
+            return INVALID
+        low_ok = self.lo is None or (v > self.lo if self.lo_open else v >= self.lo)
+        high_ok = self.hi is None or (v < self.hi if self.hi_open else v <= self.hi)
+        if not (low_ok and high_ok):
+            bad(key, f"must be {self._range()}; got {v}", f"e.g. {self.example}" if self.example else "")
+            return INVALID
+        return float(v)
+
+    def _range(self) -> str:
+        if self.lo is not None and self.hi is not None:
+            opened = " (exclusive)" if self.lo_open and self.hi_open else ""
+            return f"between {_g(self.lo)} and {_g(self.hi)}{opened}"
+        if self.lo is not None:
+            return f"{'>' if self.lo_open else '>='} {_g(self.lo)}"
+        return f"{'<' if self.hi_open else '<='} {_g(self.hi)}"  # type: ignore[arg-type]
+
+    def allowed_doc(self) -> str:
+        if self.lo is None and self.hi is None:
+            return ""
+        if self.lo is not None and self.hi is not None and self.lo_open and self.hi_open:
+            return f"strictly between {_g(self.lo)} and {_g(self.hi)}"
+        return self._range()
+
+    def json_schema(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": "number"}
+        if self.lo is not None:
+            out["exclusiveMinimum" if self.lo_open else "minimum"] = self.lo
+        if self.hi is not None:
+            out["exclusiveMaximum" if self.hi_open else "maximum"] = self.hi
+        return out
+
+
+@dataclass(frozen=True)
+class Boolean(ValueType):
+    doc = "boolean"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if type(v) is not bool:
+            bad(key, f"must be true or false; got {show(v)}", "")
+            return INVALID
+        return v
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"type": "boolean"}
+
+
+@dataclass(frozen=True)
+class Table(ValueType):
+    """A TOML table whose keys are free (e.g. a user model's options)."""
+
+    doc = "table"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if not isinstance(v, dict):
+            bad(key, f"must be a table ([{key}]); got {type(v).__name__}", "")
+            return INVALID
+        return v
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"type": "object"}
+
+
+@dataclass(frozen=True)
+class Interval(ValueType):
+    """``[low, high]``: two finite numbers, low < high."""
+
+    doc = "list of two numbers `[low, high]`"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if not isinstance(v, list) or len(v) != 2:
+            bad(key, f"must be a list of two numbers [low, high]; got {show(v)}", "")
+            return INVALID
+        lo, hi = (Number().check(f"{key}[{j}]", x, bad) for j, x in enumerate(v))
+        if lo is INVALID or hi is INVALID:
+            return INVALID
+        if not lo < hi:
+            bad(key, f"low must be below high; got [{v[0]}, {v[1]}]", "bounds = [low, high], low < high")
+            return INVALID
+        return (lo, hi)
+
+    def allowed_doc(self) -> str:
+        return "low < high"
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
+
+
+@dataclass(frozen=True)
+class NumberList(ValueType):
+    """A non-empty list of distinct finite numbers."""
+
+    doc = "list of numbers"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if not isinstance(v, list) or not v:
+            bad(key, f"must be a non-empty list of numbers; got {show(v)}", "")
+            return INVALID
+        nums = [Number().check(f"{key}[{j}]", x, bad) for j, x in enumerate(v)]
+        if any(x is INVALID for x in nums):
+            return INVALID
+        if len(set(nums)) != len(nums):
+            bad(key, "has repeated values", "")
+        return nums
+
+    def allowed_doc(self) -> str:
+        return "non-empty, distinct"
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"type": "array", "items": {"type": "number"}, "minItems": 1, "uniqueItems": True}
+
+
+@dataclass(frozen=True)
+class TextList(ValueType):
+    """A list of strings: non-empty (``choices`` empty), or drawn from ``choices``."""
+
+    choices: tuple[str, ...] = ()
+    doc = "list of strings"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if self.choices:
+            if not isinstance(v, list) or any(x not in self.choices for x in v):
+                bad(key, f"must be a list drawn from {', '.join(self.choices)}; got {show(v)}", "")
+                return INVALID
+            return list(dict.fromkeys(v))
+        if not isinstance(v, list) or not v or any(type(x) is not str for x in v):
+            bad(key, f"must be a non-empty list of strings; got {show(v)}", "")
+            return INVALID
+        return list(v)
+
+    def allowed_doc(self) -> str:
+        return ", ".join(f"`{c}`" for c in self.choices) if self.choices else "non-empty"
+
+    def json_schema(self) -> dict[str, Any]:
+        items: dict[str, Any] = {"type": "string"}
+        if self.choices:
+            items["enum"] = list(self.choices)
+            return {"type": "array", "items": items}
+        return {"type": "array", "items": items, "minItems": 1}
+
+
+# -- the table -----------------------------------------------------------------------------------------------------
+
+REQUIRED: Any = "required"  # the default of a key that must be given (in every study, or as its rules say)
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a study file."""
+
+    section: str  # 'study', 'model', 'inputs.NAME', 'outputs', 'execution', 'analysis'
+    name: str
+    type: ValueType
+    default: Any  # the value used without the key; REQUIRED when it must be given
+    doc: str  # what it means (Markdown)
+    rules: str = ""  # what else is checked, in words (Markdown): rules beyond the type, rules between keys
+    units: str = ""
+    default_doc: str = ""  # the default in words, where the value alone would not say it
+    missing: str = ""  # set for a key every study must give: what the 'missing' message says is allowed
+
+    @property
+    def always_required(self) -> bool:
+        return bool(self.missing)
+
+    @property
+    def dotted(self) -> str:
+        return f"{self.section}.{self.name}"
+
+    @property
+    def anchor(self) -> str:
+        """The heading of docs/study-file.md documenting the key (GitHub's anchor of '## [section]')."""
+        return REFERENCE + "#" + re.sub(r"[^a-z0-9_-]", "", self.section.lower())
+
+
+@dataclass(frozen=True)
+class FreeKeys:
+    """The keys a table takes beyond its rows (the model's parameters under [model]), for the docs; the checks
+    module checks them."""
+
+    key: str
+    type: str
+    default: str
+    allowed: str
+    units: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class Section:
+    """One table of a study file."""
+
+    name: str
+    required: bool
+    missing: str  # what the 'missing section' message says is allowed
+    doc: str
+    keys: tuple[Key, ...] = field(default=())
+    free_keys: FreeKeys | None = None
+    per_name: bool = False  # True: a table of tables [SECTION.NAME], each with these keys (e.g. [inputs.D])
+
+    @property
+    def anchor(self) -> str:
+        """The heading of docs/study-file.md documenting the section."""
+        return REFERENCE + "#" + self.name + ("name" if self.per_name else "")
+
+    @property
+    def key_names(self) -> tuple[str, ...]:
+        return tuple(k.name for k in self.keys)
+
+
+def _dist_doc(*kinds: str) -> str:
+    return ", ".join(f"`{k}`" for k in kinds)
+
+
+_STUDY = (
+    Key("study", "name", Text(pattern=NAME_RE, invalid="{value!r} cannot be used as an archive name (no path "
+                                                           "separators, no '..')",
+                               hint="1-64 letters, digits, '_', '-', '.', starting with a letter or digit"),
+        REQUIRED, "the archive is `OUT/NAME.zarr` (`OUT` is `run --out`, default `results`)",
+        rules="no `..`, no path separators", missing="a name of letters, digits, '_', '-', '.'"),
+    Key("study", "design", Text(choices=DESIGNS), REQUIRED, "the design (below)", missing=", ".join(DESIGNS)),
+    Key("study", "samples", Integer(1, 2**40, hi_doc="2^40"), REQUIRED,
+        "`sobol`: base sample count N; `morris`: number of trajectories r; `lhs`, `mc`: number of samples",
+        rules="**a power of two for `sobol`**; not allowed for `grid`", units="samples",
+        default_doc="required except for `grid`"),
+    Key("study", "seed", Integer(0, 2**63 - 1, hi_doc="2^63 - 1"), 0,
+        "master seed: the design, the bootstrap of the analysis and any random model input are all derived from it",
+        default_doc="required except for `grid` (0)"),
+    Key("study", "second_order", Boolean(), False,
+        "also estimate the second-order indices S2 (costs N F more evaluations)", rules="`sobol` only"),
+    Key("study", "description", Text(), "", "free text (kept with the study text in the archive)"),
+    Key("study", "levels", Integer(2, 1000), 4, "number of grid levels p of the Morris trajectories",
+        rules="`morris` only"),
+)
+
+_MODEL = (
+    Key("model", "preset", Text(choices=tuple(PRESETS)), "paper",
+        "named set of the model's parameters ([model-reference.md](model-reference.md#presets)): `paper` reproduces "
+        "the paper's trends (contact-stiffness scale kappa_c = 1e-3); `pure` is the fractal contact model as "
+        "published (kappa_c = 1)"),
+    Key("model", "entry", Text(pattern=ENTRY_RE, invalid="{value!r} is not an entry point",
+                               hint="'package.module:function'"),
+        None, "evaluate your own batched Python function instead of the gear chain (below)",
+        default_doc="none (the gear chain)"),
+    Key("model", "options", Table(), {}, "keyword arguments passed to the `entry` function", rules="only with `entry`"),
+)
+
+_INPUT = "inputs.NAME"
+_INPUTS = (
+    Key(_INPUT, "distribution", Text(choices=tuple(DISTRIBUTIONS)), REQUIRED, "one of the distributions below",
+        default_doc="required unless `values` or `levels` is given"),
+    Key(_INPUT, "bounds", Interval(), None,
+        f"support of {_dist_doc('uniform', 'loguniform', 'triangular', 'integer')}; truncation of `truncnorm` and "
+        "(optional) `lognormal`; range of grid `levels`", units="the input's", default_doc="per distribution"),
+    Key(_INPUT, "mean", Number(), None, "mean of `normal`, `truncnorm` (before truncation)", units="the input's",
+        default_doc="per distribution"),
+    Key(_INPUT, "std", Number(lo=0.0, lo_open=True), None,
+        "standard deviation of `normal`, `truncnorm` (before truncation)", units="the input's",
+        default_doc="per distribution"),
+    Key(_INPUT, "mu", Number(), None, "mean of ln(value) for `lognormal`", units="ln of the input's",
+        default_doc="per distribution"),
+    Key(_INPUT, "sigma", Number(lo=0.0, lo_open=True), None, "standard deviation of ln(value) for `lognormal`",
+        default_doc="per distribution"),
+    Key(_INPUT, "mode", Number(), None, "peak of `triangular`", rules="within `bounds`", units="the input's",
+        default_doc="per distribution"),
+    Key(_INPUT, "value", Number(), None, "the value of `constant`", units="the input's",
+        default_doc="per distribution"),
+    Key(_INPUT, "values", NumberList(), None, "`grid` only: the levels of this input", units="the input's",
+        default_doc="none"),
+    Key(_INPUT, "levels", Integer(1, 10000), None,
+        "`grid` only: this many levels spread over `bounds` (instead of `values`)", default_doc="none"),
+    Key(_INPUT, "spacing", Text(choices=("linear", "log")), "linear",
+        "`grid` with `levels`: `\"linear\"` or `\"log\"` steps", rules="`log` needs low > 0"),
+    Key(_INPUT, "group", Text(pattern=IDENT_RE, invalid="{value!r} is not a valid group name",
+                              hint="letters, digits and '_'"),
+        None, "the factor this input belongs to (below)", default_doc="none"),
+    Key(_INPUT, "units", Text(), None, "the unit of the numbers given here (below)", rules="one of the spellings "
+        "of the input's unit", default_doc="the parameter's unit"),
+    Key(_INPUT, "description", Text(), "", "free text; for a user model it becomes the variable's `long_name` in "
+                                           "the archive"),
+)
+
+_OUTPUTS = (
+    Key("outputs", "names", TextList(), REQUIRED, "the outputs to store; the scalar ones are analysed",
+        rules="distinct; gear chain: the outputs of `python -m gearuq params --outputs` without a series; user "
+              "model: identifiers", missing="a list of output names"),
+    Key("outputs", "series", TextList(choices=SERIES), [], "also store these arrays per sample (stored, not "
+                                                             "analysed)", rules="gear chain only"),
+)
+
+_EXECUTION = (
+    Key("execution", "scheduler", Text(pattern=SCHEDULER_RE, invalid="{value!r} is not a scheduler",
+                                       hint="'local', 'synchronous' or the address of a Dask scheduler, e.g. "
+                                            "'tcp://10.0.0.5:8786'"),
+        "local", "`local`: a Dask cluster of single-threaded worker processes on this machine, started for the "
+                 "run; `synchronous`: evaluate in the `run` process itself (no cluster; best for small runs and "
+                 "debugging); an address (`tcp://HOST:PORT`, also `tls://`, `ucx://`, `inproc://`): an existing "
+                 "cluster"),
+    Key("execution", "workers", Integer(1, 4096), None, "worker processes of the `local` cluster (ignored "
+                                                         "otherwise)", default_doc="one per core"),
+    Key("execution", "chunk_size", Integer(1, 1_000_000), 256,
+        "samples per chunk: the unit of work sent to a worker, of writing, of resuming and of hashing. Smaller "
+        "chunks lose less on an interruption and balance better; larger ones have less overhead", units="samples"),
+    Key("execution", "max_evaluations", Integer(1, 10**12, hi_doc="10^12"), 200_000,
+        "a safety limit: a study that needs more evaluations is refused before anything runs; raise it explicitly "
+        "for a big study", units="evaluations"),
+)
+
+_ANALYSIS = (
+    Key("analysis", "confidence_level", Number(0.0, 1.0, lo_open=True, hi_open=True, example="0.95"), 0.95,
+        "level of the intervals of the Sobol' indices and of Morris mu*"),
+    Key("analysis", "resamples", Integer(10, 100_000), 1000,
+        "bootstrap resamples for those intervals and for the probability of ranking first"),
+    Key("analysis", "on_failure", Text(choices=ON_FAILURE), "drop", "what to do with samples that are not `ok` "
+                                                                     "(below)"),
+    Key("analysis", "convergence", Boolean(), True,
+        "`sobol`: also compute the indices of the nested designs N/8, N/4, N/2 (each a valid Sobol' design), to see "
+        "whether they have settled"),
+)
+
+SECTIONS: tuple[Section, ...] = (
+    Section("study", True, "[study] with name and design", "What the study is and which design it uses.",
+            keys=_STUDY),
+    Section("model", False, "", "Which model the design evaluates.", keys=_MODEL,
+            free_keys=FreeKeys("*PARAMETER* `=` *value*", "number, string or boolean", "the preset's value",
+                               "any parameter of `python -m gearuq params`, inside its valid range; gear chain only",
+                               "the parameter's", "fix that parameter for the whole study, e.g. `contact_loss = "
+                               "true`, `torque = 60.0`, `inertia_pinion = 1.18e-4`")),
+    Section("inputs", True, "[inputs.NAME] tables, one per sampled parameter", "One table per sampled input.",
+            keys=_INPUTS, per_name=True),
+    Section("outputs", True, "[outputs] names = [ ... ]", "What the archive keeps and the analysis ranks.",
+            keys=_OUTPUTS),
+    Section("execution", False, "", "How to run.", keys=_EXECUTION),
+    Section("analysis", False, "", "How the stored outputs are analysed.", keys=_ANALYSIS),
+)
+
+#: every key, by its dotted name ('study.name', 'inputs.NAME.bounds', ...)
+KEYS: Mapping[str, Key] = {k.dotted: k for s in SECTIONS for k in s.keys}
+
+
+def section(name: str) -> Section:
+    """The section named ``name`` ('inputs' for the tables [inputs.NAME])."""
+    return next(s for s in SECTIONS if s.name == name)
