@@ -5,10 +5,11 @@ import copy
 import math
 import pathlib
 import tomllib
+from collections import Counter
 
 import pytest
 import tomli_w
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gearuq.cli import main
@@ -17,7 +18,6 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 CORPUS = sorted((pathlib.Path(__file__).parent / "corpus").iterdir())
 BASE = tomllib.loads((ROOT / "studies" / "sobol.toml").read_text())
 BASE["execution"]["scheduler"] = "synchronous"
-TRIED = {"validate": 0, "run": 0}
 
 scalars = st.one_of(
     st.none(), st.booleans(), st.integers(min_value=-(2**70), max_value=2**70),
@@ -70,7 +70,8 @@ def serialise(doc):
         return repr(doc)
 
 
-def check_rejected(tmp_path, text_or_bytes, capsys, command):
+def check_rejected(tmp_path, text_or_bytes, capsys, command) -> str:
+    """Run ``command`` on the file; a rejection must be clean. Returns 'rejected' or 'valid'."""
     path = tmp_path / "fuzz.toml"
     if isinstance(text_or_bytes, bytes):
         path.write_bytes(text_or_bytes)
@@ -80,10 +81,9 @@ def check_rejected(tmp_path, text_or_bytes, capsys, command):
     args = [command, str(path)] + (["--out", str(out), "--quiet"] if command == "run" else [])
     code = main(args)
     captured = capsys.readouterr()
-    TRIED[command] += 1
     assert "Traceback" not in captured.err and "internal error" not in captured.err, captured.err
     if code == 0:  # a mutation that left the study valid: nothing to check (and nothing run for validate)
-        return
+        return "valid"
     assert code == 2, captured.err
     lines = [ln.strip() for ln in captured.err.splitlines()[1:] if ln.strip() and not ln.strip().startswith("see ")]
     assert lines, captured.err
@@ -91,37 +91,73 @@ def check_rejected(tmp_path, text_or_bytes, capsys, command):
         assert line.startswith("[") or "is not valid TOML: line" in line or "is not UTF-8" in line \
             or "not found" in line, line
     assert not list(out.glob("*.zarr")) if out.exists() else True  # never a partial archive
+    return "rejected"
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(doc=mutated_studies())
-def test_validate_rejects_mutated_studies_cleanly(tmp_path, capsys, doc):
-    check_rejected(tmp_path, serialise(doc), capsys, "validate")
+def assert_mostly_rejected(outcomes: Counter, share: float) -> None:
+    """The fuzz exercised the error paths: at least ``share`` of its cases were rejected (and checked)."""
+    total = sum(outcomes.values())
+    assert total and outcomes["rejected"] >= share * total, dict(outcomes)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(doc=mutated_studies())
-def test_run_rejects_mutated_studies_cleanly(tmp_path, capsys, doc):
-    text = serialise(doc)
-    path = tmp_path / "probe.toml"
-    path.write_text(text)
-    if main(["validate", str(path)]) == 0:  # valid after all: do not run a real study here
+FUZZ = settings(deadline=None)
+
+
+def test_validate_rejects_mutated_studies_cleanly(tmp_path, capsys):
+    outcomes: Counter = Counter()
+
+    @settings(FUZZ, max_examples=120)
+    @given(doc=mutated_studies())
+    def case(doc):
+        outcomes[check_rejected(tmp_path, serialise(doc), capsys, "validate")] += 1
+
+    case()
+    assert_mostly_rejected(outcomes, 0.7)
+
+
+def test_run_rejects_mutated_studies_cleanly(tmp_path, capsys):
+    outcomes: Counter = Counter()
+
+    @settings(FUZZ, max_examples=40)
+    @given(doc=mutated_studies())
+    def case(doc):
+        text = serialise(doc)
+        path = tmp_path / "probe.toml"
+        path.write_text(text)
+        if main(["validate", str(path)]) == 0:  # valid after all: do not run a real study here
+            capsys.readouterr()
+            outcomes["valid"] += 1
+            return
         capsys.readouterr()
-        return
-    capsys.readouterr()
-    check_rejected(tmp_path, text, capsys, "run")
+        outcomes[check_rejected(tmp_path, text, capsys, "run")] += 1
+
+    case()
+    assert_mostly_rejected(outcomes, 0.7)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(data=st.one_of(st.binary(max_size=200), st.text(max_size=200)))
-def test_garbage_is_rejected_with_a_location(tmp_path, capsys, data):
-    check_rejected(tmp_path, data, capsys, "validate")
+def test_garbage_is_rejected_with_a_location(tmp_path, capsys):
+    outcomes: Counter = Counter()
+
+    @settings(FUZZ, max_examples=60)
+    @given(data=st.one_of(st.binary(max_size=200), st.text(max_size=200)))
+    def case(data):
+        outcomes[check_rejected(tmp_path, data, capsys, "validate")] += 1
+
+    case()
+    assert_mostly_rejected(outcomes, 0.9)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(cut=st.integers(min_value=0, max_value=len((ROOT / "studies" / "sobol.toml").read_text()) - 1))
-def test_truncated_study_files(tmp_path, capsys, cut):
-    check_rejected(tmp_path, (ROOT / "studies" / "sobol.toml").read_text()[:cut], capsys, "validate")
+def test_truncated_study_files(tmp_path, capsys):
+    outcomes: Counter = Counter()
+    text = (ROOT / "studies" / "sobol.toml").read_text()
+
+    @settings(FUZZ, max_examples=40)
+    @given(cut=st.integers(min_value=0, max_value=len(text) - 1))
+    def case(cut):
+        outcomes[check_rejected(tmp_path, text[:cut], capsys, "validate")] += 1
+
+    case()
+    assert_mostly_rejected(outcomes, 0.7)  # a cut after the last required key leaves a valid study
 
 
 @pytest.mark.parametrize("case", CORPUS, ids=[c.name for c in CORPUS])

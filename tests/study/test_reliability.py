@@ -65,9 +65,11 @@ STATES = ("no archive", "mid-chunk", "between chunks", "during analysis")
 
 def _kill_at_random(args, env, trace: Path, delay: float, limit: float) -> tuple[int, str | None]:
     """Start a run, wait until its archive is open (so that the kill never lands in the interpreter's start-up),
-    wait ``delay`` more, freeze it (SIGSTOP), read the archive's state from its trace, and kill it (SIGKILL). A run frozen during its analysis is let go: random kills there would land in the window in
-    which the analysis write leaves the archive without attributes (issue 16); the named points of the analysis
-    phase cover that state. Returns (exit status, state at the kill or None)."""
+    wait ``delay`` more, freeze it (SIGSTOP), read the archive's state from its trace, and kill it (SIGKILL).
+
+    A run frozen during its analysis is let go: random kills there would land in the window in which the analysis
+    write leaves the archive without attributes (issue 16); the named points of the analysis phase cover that
+    state. Returns (exit status, state at the kill or None)."""
     proc = subprocess.Popen(args, env={**env, "GEARUQ_FAULT_TRACE": str(trace)}, cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.monotonic()
