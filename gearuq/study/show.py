@@ -9,6 +9,7 @@ from typing import TextIO
 import numpy as np
 
 from .archive import Archive
+from .factors import factor_inputs
 from .status import Status, status_counts
 
 __all__ = ["show", "summary_lines"]
@@ -30,14 +31,12 @@ def summary_lines(path: Path) -> list[str]:
     design = a.get("design", "?")
     n_text = f", N = {a.get('samples')}" if design in ("sobol", "lhs", "mc", "morris") else ""
     lines = [f"study {a.get('study_name')!r}: design {design}{n_text}, {status.size} samples "
-             f"({counts['ok']} ok, {counts['failed']} failed, {counts['invalid']} invalid, {counts['pending']} pending)",
+             f"({counts['ok']} ok, {counts['failed']} failed, {counts['invalid']} invalid, "
+             f"{counts['pending']} pending)",
              f"archive {path} (gearuq {a.get('gearuq_version')}, preset {a.get('preset') or '-'}, model "
              f"{a.get('model')}, seed {a.get('seed')}, created {a.get('created')}, finished {a.get('finished', '-')})"]
     if a.get("groups"):
-        groups = {}
-        for name, g in zip([i for i in a.get("inputs", []) if i in ds and "design_unit" in ds], a.get("groups")):
-            groups.setdefault(g, []).append(name)
-        lines.append("groups: " + "; ".join(f"{g} = {', '.join(v)}" for g, v in groups.items()))
+        lines.append("groups: " + "; ".join(f"{g} = {', '.join(v)}" for g, v in factor_inputs(ds).items()))
     notes = a.get("analysis_notes", "")
     for note in [n for n in notes.split("\n") if n]:
         lines.append(f"note: {note}")
@@ -48,7 +47,6 @@ def summary_lines(path: Path) -> list[str]:
         lines.append(f"not ok: {bad.size} samples, e.g. {shown}")
     analysis = a.get("analysis", "")
     if analysis == "sobol" and "ST" in ds:
-        level = float(ds["ST"].attrs.get("confidence_level", 0)) or 0.95
         for out in ds["output"].values:
             unit = ds[out].attrs.get("units", "") if out in ds else ""
             lines.append("")
@@ -67,7 +65,6 @@ def summary_lines(path: Path) -> list[str]:
                     f"P(first) {float(ds['rank_probability'].sel(sel)):.2f}")
             s1sum = float(np.nansum(ds["S1"].sel(output=out).values))
             lines.append(f"  sum of S1 = {s1sum:.3f} (1 - sum = share of interactions)")
-        del level
     elif analysis == "morris" and "mu_star" in ds:
         for out in ds["output"].values:
             lines.append("")
@@ -77,7 +74,8 @@ def summary_lines(path: Path) -> list[str]:
                 f = ds["factor"].values[j]
                 sel = {"output": out, "factor": f}
                 lines.append(f"  {rank}. {f:<16} mu* {_fmt(float(ds['mu_star'].sel(sel)))} "
-                             f"+- {_fmt(float(ds['mu_star_conf'].sel(sel)))}   sigma {_fmt(float(ds['sigma'].sel(sel)))}")
+                             f"+- {_fmt(float(ds['mu_star_conf'].sel(sel)))}   "
+                             f"sigma {_fmt(float(ds['sigma'].sel(sel)))}")
     elif analysis in ("lhs", "mc") and "mean" in ds:
         qs = ds["quantile"].values
         for out in ds["output"].values:
@@ -86,7 +84,7 @@ def summary_lines(path: Path) -> list[str]:
             lines.append("")
             lines.append(f"{out} [{unit}]: mean {_fmt(float(ds['mean'].sel(output=out)))}, "
                          f"std {_fmt(float(ds['std'].sel(output=out)))}; quantiles "
-                         + ", ".join(f"{p:g}: {_fmt(v)}" for p, v in zip(qs, q)))
+                         + ", ".join(f"{p:g}: {_fmt(v)}" for p, v in zip(qs, q, strict=True)))
             rho = ds["spearman"].sel(output=out)
             lines.append("  Spearman rank correlation: " + ", ".join(
                 f"{i} {float(rho.sel(input=i)):+.2f}" for i in rho["input"].values))

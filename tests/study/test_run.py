@@ -319,3 +319,19 @@ def test_show_prints_a_grid_as_a_table_and_run_report_writes_the_page(write_stud
     lines = [ln.split() for ln in out.splitlines() if ln.strip().startswith(("0.1", "0.2"))]
     assert len(lines) == 6 and lines[-1][:4] == ["0.2", "3", "3.4", "0.6"] and lines[-1][-1] == "ok"
     assert (tmp_path / "res" / "report" / "g" / "index.html").is_file()
+
+
+def test_groups_list_their_members_when_a_constant_input_comes_first(write_study, tmp_path, capsys):
+    # the groups attribute covers the varying inputs only: pairing it with every input listed the wrong members
+    text = user_study_text(name="cg", samples=8, outputs='["y"]').replace(
+        "[inputs.x1]", '[inputs.x0]\ndistribution = "constant"\nvalue = 0.5\n[inputs.x1]\ngroup = "first"', 1)
+    text = text.replace('[inputs.x2]\n', '[inputs.x2]\ngroup = "second"\n', 1)
+    path = write_study(text, "cg.toml")
+    assert main(["run", str(path), "--out", str(tmp_path / "res"), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["show", str(tmp_path / "res" / "cg.zarr")]) == 0
+    assert "groups: first = x1; second = x2" in capsys.readouterr().out
+    from gearuq.study.factors import factor_inputs
+
+    ds = xr.open_zarr(tmp_path / "res" / "cg.zarr", consolidated=False)
+    assert factor_inputs(ds) == {"first": ["x1"], "second": ["x2"]}

@@ -1,298 +1,29 @@
-"""Figures of a study report: one style, unit scaling, a registry of saved figures, the study plots.
-
-Every figure is drawn under :data:`STYLE` (set here and nowhere else), saved as
-PNG (print resolution) and SVG by :meth:`FigureSet.save`, which refuses a
-figure whose axes lack labels and records each figure with its axis labels so
-the report and its tests can check them. Dense scatter and long time series
-are rasterised inside the SVG, which keeps the files small.
-
-This module and :mod:`gearuq.study.paper_figures` are the only matplotlib code
-of gearuq. Figures are drawn on the Agg canvas without pyplot: no display is
-needed, and the caller's pyplot backend and figure list are left alone.
-"""
+"""The figures of a study's analysis and samples: Sobol' indices (with S2 and convergence), Morris screening,
+quantiles and Spearman correlations, every output against every input, and the output histograms."""
 
 from __future__ import annotations
 
-import contextlib
-import math
-from collections.abc import Iterator
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from .status import Status
+from ...status import Status
+from ..labels import quantity_label, short_name, unit_scale
+from .style import COLORS, RASTER_POINTS, STATUS_COLORS, FigureRecord, FigureSet, errorbar, log_axis, new_figure
 
-__all__ = [
-    "STYLE", "COLORS", "STATUS_COLORS", "style", "FigureRecord", "FigureSet", "UnitScale", "unit_scale",
-    "quantity_label", "short_name", "format_value", "agg_figure", "new_figure", "log_axis", "sobol_figures",
-    "sobol_overview", "morris_figure", "moments_figures", "scatter_figure", "histogram_figure",
-]
+if TYPE_CHECKING:
+    import xarray as xr
 
-#: Okabe-Ito colours (colour-blind safe), in the order of the property cycle.
-COLORS = ("#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#F0E442", "#000000")
-STATUS_COLORS = {Status.OK.meaning: "#0072B2", Status.INVALID.meaning: "#D55E00", Status.FAILED.meaning: "#7F7F7F",
-                 Status.PENDING.meaning: "#BBBBBB"}
-
-#: The one style of every report figure.
-STYLE: dict[str, Any] = {
-    "figure.figsize": (6.4, 4.0),
-    "figure.dpi": 100,
-    "savefig.dpi": 200,
-    "savefig.bbox": "tight",
-    "savefig.pad_inches": 0.05,
-    "font.size": 9.0,
-    "axes.titlesize": 9.5,
-    "axes.labelsize": 9.0,
-    "axes.titleweight": "bold",
-    "xtick.labelsize": 8.0,
-    "ytick.labelsize": 8.0,
-    "legend.fontsize": 7.5,
-    "legend.frameon": False,
-    "figure.titlesize": 10.5,
-    "figure.titleweight": "bold",
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "grid.linewidth": 0.5,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "axes.prop_cycle": matplotlib.cycler(color=list(COLORS)),
-    "lines.linewidth": 1.2,
-    "lines.markersize": 4.0,
-    "image.cmap": "viridis",
-    "svg.fonttype": "none",  # text stays text in the SVG (smaller, searchable)
-    # plain tick labels over the range unit_scale leaves unscaled, and no offsets that would contradict the labels
-    "axes.formatter.limits": (-3, 5),
-    "axes.formatter.useoffset": False,
-}
-
-PNG_DPI = 200
-#: Above this many points a scatter is rasterised in the SVG.
-RASTER_POINTS = 400
+__all__ = ["sobol_figures", "sobol_overview", "morris_figure", "moments_figures", "scatter_figure",
+           "histogram_figure"]
 
 
-@contextlib.contextmanager
-def style() -> Iterator[None]:
-    """Context in which every report figure is drawn (:data:`STYLE`)."""
-    with matplotlib.rc_context(STYLE):
-        yield
+def _values(ds: xr.Dataset, name: str, **sel: Any) -> NDArray[np.float64]:
+    return np.asarray(ds[name].sel(sel).values, dtype=np.float64)
 
 
-def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 6.4, height: float | None = None,
-               **kwargs: Any) -> tuple[Figure, NDArray[Any]]:
-    """A figure with a grid of axes (always returned as a 2-D array) under the report style; size in inches."""
-    height = height if height is not None else 2.6 * nrows + 0.6
-    fig = agg_figure(figsize=(width, height), layout="constrained")
-    return fig, fig.subplots(nrows, ncols, squeeze=False, **kwargs)
-
-
-def agg_figure(**kwargs: Any) -> Figure:
-    """A matplotlib Figure on an Agg canvas (no pyplot, no display)."""
-    fig = Figure(**kwargs)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-# -- units ---------------------------------------------------------------------------------------------------------
-
-_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
-_LENGTHS = ((1e-10, 1e12, "pm"), (1e-6, 1e9, "nm"), (1e-3, 1e6, "µm"), (1.0, 1e3, "mm"))
-
-
-@dataclass(frozen=True)
-class UnitScale:
-    """How to show values of a unit: multiply by ``factor``, label with ``label`` ('' for a pure number)."""
-
-    factor: float
-    label: str
-
-    def __call__(self, values: ArrayLike) -> NDArray[np.float64]:
-        return np.asarray(values, dtype=float) * self.factor
-
-    def bracket(self) -> str:
-        return f" [{self.label}]" if self.label else " [-]"
-
-
-def unit_scale(unit: str, values: ArrayLike | None = None) -> UnitScale:
-    """Display scaling of ``unit`` (UDUNITS string) for ``values``.
-
-    Lengths in m go to pm / nm / µm / mm by magnitude; ``um`` is shown as µm;
-    any other unit (or a pure number) whose values are outside [1e-2, 1e5) gets a
-    power of ten, e.g. N/m values near 4e8 are shown in units of 10⁸ N/m.
-    """
-    unit = (unit or "").strip()
-    top = 0.0
-    if values is not None:
-        v = np.abs(np.asarray(values, dtype=float))
-        v = v[np.isfinite(v) & (v > 0)]
-        top = float(v.max()) if v.size else 0.0
-    if unit == "um":
-        return UnitScale(1.0, "µm")
-    if unit == "m":
-        if top == 0.0:
-            return UnitScale(1e6, "µm")
-        for limit, factor, label in _LENGTHS:
-            if top < limit:
-                return UnitScale(factor, label)
-        return UnitScale(1.0, "m")
-    base = "" if unit in ("1", "-", "") else unit
-    if top == 0.0 or 1e-2 <= top < 1e5:
-        return UnitScale(1.0, base)
-    exp = int(math.floor(math.log10(top)))
-    power = "10" + str(exp).translate(_SUPERSCRIPT)
-    return UnitScale(10.0**-exp, f"{power} {base}".strip())
-
-
-#: Short display names of the chain's inputs and outputs (labels stay readable; the HTML gives long names).
-SHORT_NAMES = {
-    "D": "fractal dimension D", "G": "fractal scale G", "Ra": "roughness grade Ra", "torque": "pinion torque T1",
-    "meshing_count": "meshing count N", "hardness": "hardness H", "pressure_viscosity": "pressure-viscosity α_pv",
-    "kappa_c": "contact scale κ_c",
-    "vibration_max": "max |mesh deflection|", "vibration_rms": "RMS mesh deflection",
-    "vibration_rms_ac": "std of mesh deflection", "vibration_mean": "mean mesh deflection",
-    "imf1_max": "max |IMF1|", "imf1_rms": "RMS of IMF1", "wear_depth_max": "max wear depth",
-    "wear_depth_max_pinion": "max pinion wear depth", "wear_depth_max_gear": "max gear wear depth",
-    "tvms_mean": "mean mesh stiffness", "tvms_min": "min mesh stiffness", "tvms_max": "max mesh stiffness",
-    "contact_stiffness_mean": "mean contact stiffness", "rms_roughness": "RMS roughness R_rms",
-    "profile_error_max": "max profile error e_w", "contact_loss_fraction": "contact-loss fraction",
-    "mesh_force_max": "max mesh force", "mesh_force_min": "min mesh force", "dynamic_factor": "dynamic factor",
-    "transmission_error_pp": "peak-to-peak transmission error", "kurtosis": "kurtosis",
-    "crest_factor": "crest factor", "wear_coefficient_max": "max wear coefficient k_w",
-}
-
-
-def short_name(name: str) -> str:
-    """Readable short name of an input or output."""
-    return SHORT_NAMES.get(name, name.replace("_", " "))
-
-
-def quantity_label(name: str, scale: UnitScale) -> str:
-    """Axis label 'short name [unit]'."""
-    return short_name(name) + scale.bracket()
-
-
-def format_value(value: float, unit: str = "", digits: int = 4) -> str:
-    """A value with its display unit, e.g. ``format_value(4.28e-5, 'm')`` -> '42.84 µm'."""
-    if value is None or not np.isfinite(value):
-        return "n/a"
-    s = unit_scale(unit, [value])
-    text = f"{s(value).item():.{digits}g}"
-    if s.label.startswith("10") and s.factor != 1.0:  # a power of ten: 3.87×10⁸ N/m
-        return f"{text}×{s.label}"
-    return f"{text} {s.label}".strip()
-
-
-# -- registry --------------------------------------------------------------------------------------------------------
-
-@dataclass
-class FigureRecord:
-    """A saved figure: file names (relative to the report folder), title, caption and each axes' labels."""
-
-    name: str
-    png: str
-    svg: str
-    title: str
-    caption: str
-    axes: list[dict[str, str]] = field(default_factory=list)
-    width: int = 0  # PNG size [px]
-    height: int = 0
-
-
-class FigureSet:
-    """Saves figures into ``folder`` (PNG at :data:`PNG_DPI` and SVG) and records them.
-
-    Parameters
-    ----------
-    folder : Path
-        Where the image files go.
-    prefix : str
-        Path of ``folder`` relative to the report page (e.g. ``'figures/'``).
-    """
-
-    def __init__(self, folder: Path, prefix: str = "") -> None:
-        self.folder = Path(folder)
-        self.prefix = prefix
-        self.records: list[FigureRecord] = []
-        self.folder.mkdir(parents=True, exist_ok=True)
-
-    def save(self, fig: Figure, name: str, caption: str) -> FigureRecord:
-        """Check the labels, write ``name.png`` and ``name.svg``, close the figure, return its record.
-
-        Raises
-        ------
-        ValueError
-            When an axes with content has no x or y label (or a 3-D axes no z label), or
-            when the figure has no title, or when ``name`` was already used.
-        """
-        if any(r.name == name for r in self.records):
-            raise ValueError(f"figure name {name!r} used twice in one report")
-        title = fig.get_suptitle() or ""
-        labels = axes_labels(fig)
-        if not title and len(labels) == 1:
-            title = labels[0]["title"]
-        if not title:
-            raise ValueError(f"figure {name!r} has no title (suptitle, or the title of its single axes)")
-        for lab in labels:
-            missing = [k for k in ("xlabel", "ylabel") + (("zlabel",) if "zlabel" in lab else ()) if not lab[k]]
-            if missing:
-                raise ValueError(f"figure {name!r}: axes {lab['title']!r} has no {' or '.join(missing)}")
-        png, svg = f"{name}.png", f"{name}.svg"
-        fig.savefig(self.folder / png, dpi=PNG_DPI)
-        fig.savefig(self.folder / svg)
-        from PIL import Image
-
-        with Image.open(self.folder / png) as im:
-            width, height = im.size
-        record = FigureRecord(name, self.prefix + png, self.prefix + svg, title, caption, labels, width, height)
-        self.records.append(record)
-        return record
-
-
-def axes_labels(fig: Figure) -> list[dict[str, str]]:
-    """Title and axis labels of every content axes of ``fig`` (colour bars and hidden axes left out)."""
-    out = []
-    for ax in fig.get_axes():
-        if not ax.get_visible() or not ax.axison or ax.get_label() == "<colorbar>":
-            continue
-        lab = {"title": ax.get_title() or ax.get_title(loc="left"), "xlabel": ax.get_xlabel(),
-               "ylabel": ax.get_ylabel()}
-        if hasattr(ax, "get_zlabel"):
-            lab["zlabel"] = ax.get_zlabel()
-        out.append(lab)
-    return out
-
-
-# -- study figures --------------------------------------------------------------------------------------------------
-
-def log_axis(ax: Axes, which: str = "x") -> None:
-    """Log scale with plain tick labels at 1, 2, 5 x 10^k (no crowded minor labels)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
-    axis = ax.xaxis if which == "x" else ax.yaxis
-    (ax.set_xscale if which == "x" else ax.set_yscale)("log")
-    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-    axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
-    axis.set_minor_formatter(NullFormatter())
-
-
-def _values(ds, name: str, **sel: Any) -> NDArray[np.float64]:
-    return np.asarray(ds[name].sel(**sel).values, dtype=float)
-
-
-def _errorbar(est: NDArray[np.float64], low: NDArray[np.float64], high: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Asymmetric error bar lengths (2, n) from a percentile interval; never negative, NaN -> 0."""
-    lo = np.nan_to_num(est - low, nan=0.0)
-    hi = np.nan_to_num(high - est, nan=0.0)
-    return np.vstack([np.maximum(lo, 0.0), np.maximum(hi, 0.0)])
-
-
-def sobol_figures(ds, figs: FigureSet, output: str, level: float) -> dict[str, FigureRecord]:
+def sobol_figures(ds: xr.Dataset, figs: FigureSet, output: str, level: float) -> dict[str, FigureRecord]:
     """Figures of one output of a Sobol' analysis: indices with intervals and P(first), S2, convergence."""
     factors = [str(f) for f in ds["factor"].values]
     x = np.arange(len(factors))
@@ -302,10 +33,10 @@ def sobol_figures(ds, figs: FigureSet, output: str, level: float) -> dict[str, F
     fig, axes = new_figure(1, 2, width=7.2, height=3.3, gridspec_kw={"width_ratios": [3, 2]})
     ax = axes[0, 0]
     w = 0.38
-    ax.bar(x - w / 2, np.nan_to_num(s1), w, yerr=_errorbar(s1, _values(ds, "S1_low", **sel),
+    ax.bar(x - w / 2, np.nan_to_num(s1), w, yerr=errorbar(s1, _values(ds, "S1_low", **sel),
                                                            _values(ds, "S1_high", **sel)),
            capsize=3, label="S1 (first order)", color=COLORS[0])
-    ax.bar(x + w / 2, np.nan_to_num(st), w, yerr=_errorbar(st, _values(ds, "ST_low", **sel),
+    ax.bar(x + w / 2, np.nan_to_num(st), w, yerr=errorbar(st, _values(ds, "ST_low", **sel),
                                                            _values(ds, "ST_high", **sel)),
            capsize=3, label="ST (total)", color=COLORS[1])
     order = np.argsort(-np.nan_to_num(st, nan=-np.inf))
@@ -337,8 +68,8 @@ def sobol_figures(ds, figs: FigureSet, output: str, level: float) -> dict[str, F
                                f"{level:.0%} bootstrap percentile intervals (#k: rank by ST); right: share of "
                                f"bootstrap resamples in which each factor has the largest ST.")
     if "S2" in ds:
-        s2 = np.asarray(ds["S2"].sel(**sel).values, dtype=float)
-        s2c = np.asarray(ds["S2_conf"].sel(**sel).values, dtype=float)
+        s2 = np.asarray(ds["S2"].sel(sel).values, dtype=np.float64)
+        s2c = np.asarray(ds["S2_conf"].sel(sel).values, dtype=np.float64)
         upper = np.triu(np.ones_like(s2, dtype=bool), k=1)
         shown = np.where(upper, s2, np.nan)
         fig, axes = new_figure(1, 1, width=4.6, height=3.8)
@@ -363,10 +94,10 @@ def sobol_figures(ds, figs: FigureSet, output: str, level: float) -> dict[str, F
     if "S1_convergence" in ds and "convergence_base_samples" in ds:
         n = np.asarray(ds["convergence_base_samples"].values, dtype=float)
         fig, axes = new_figure(1, 2, width=7.2, height=3.2, sharey=True)
-        for k, (name, ax) in enumerate(zip(("S1", "ST"), axes[0])):
-            conv = np.asarray(ds[f"{name}_convergence"].sel(**sel).values, dtype=float)
+        for k, (name, ax) in enumerate(zip(("S1", "ST"), axes[0], strict=True)):
+            conv = np.asarray(ds[f"{name}_convergence"].sel(sel).values, dtype=np.float64)
             est = _values(ds, name, **sel)
-            bars = _errorbar(est, _values(ds, f"{name}_low", **sel), _values(ds, f"{name}_high", **sel))
+            bars = errorbar(est, _values(ds, f"{name}_low", **sel), _values(ds, f"{name}_high", **sel))
             for j, f in enumerate(factors):
                 c = COLORS[j % len(COLORS)]
                 ax.plot(n, conv[:, j], "o-", color=c, label=f)
@@ -387,7 +118,7 @@ def sobol_figures(ds, figs: FigureSet, output: str, level: float) -> dict[str, F
     return out
 
 
-def sobol_overview(ds, figs: FigureSet) -> FigureRecord:
+def sobol_overview(ds: xr.Dataset, figs: FigureSet) -> FigureRecord:
     """Heat map of ST (with P(first)) for every analysed output and factor: the ranking at a glance."""
     outputs = [str(o) for o in ds["output"].values]
     factors = [str(f) for f in ds["factor"].values]
@@ -412,7 +143,7 @@ def sobol_overview(ds, figs: FigureSet) -> FigureRecord:
                                             "the bootstrap probability that the factor ranks first (P1).")
 
 
-def morris_figure(ds, figs: FigureSet, output: str, unit: str) -> FigureRecord:
+def morris_figure(ds: xr.Dataset, figs: FigureSet, output: str, unit: str) -> FigureRecord:
     """mu* against sigma of one output (Morris screening), with the mu* interval."""
     factors = [str(f) for f in ds["factor"].values]
     sel = {"output": output}
@@ -438,7 +169,7 @@ def morris_figure(ds, figs: FigureSet, output: str, unit: str) -> FigureRecord:
                      f"non-linear or interacting.")
 
 
-def moments_figures(ds, figs: FigureSet, units: dict[str, str]) -> list[FigureRecord]:
+def moments_figures(ds: xr.Dataset, figs: FigureSet, units: dict[str, str]) -> list[FigureRecord]:
     """Quantiles (box from the stored 5-95 % quantiles, mean marker) per output, and the Spearman heat map."""
     outputs = [str(o) for o in ds["output"].values]
     qs = np.asarray(ds["quantile"].values, dtype=float)
