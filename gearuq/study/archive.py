@@ -27,7 +27,7 @@ import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +39,10 @@ from .sampling import Design, bootstrap_seed, design_seed
 from .schema import Study
 from .status import FLAG_MEANINGS, FLAG_VALUES
 
+if TYPE_CHECKING:
+    import xarray as xr
+    import zarr
+
 __all__ = ["Archive", "open_archive", "archive_path", "versions", "chunk_digest", "FORMAT_VERSION",
            "HASHED_PER_SAMPLE"]
 
@@ -48,7 +52,7 @@ PER_SAMPLE = ("status", "error", "wall_time", "worker")
 HASHED_PER_SAMPLE = ("status", "error")
 
 
-def open_archive(path: str | Path) -> Any:
+def open_archive(path: str | Path) -> xr.Dataset:
     """The archive at ``path`` (``OUT/NAME.zarr``) as a lazy, read-only xarray Dataset.
 
     The same as ``xarray.open_zarr(path, consolidated=False)``, after checking that ``path`` is a gearuq archive
@@ -144,11 +148,11 @@ class Archive:
                                {"long_name": "role of the sample in its Saltelli block (A, B, AB<k>, BA<k>)"})
         outputs = model.outputs()
         coords.update(model.output_coords())
-        for name, var in outputs.items():
-            shape = (n,) + tuple(len(coords[d]) for d in var.dims)
-            chunks = (chunk,) + tuple(len(coords[d]) for d in var.dims)
-            data[name] = (("sample",) + var.dims, da.full(shape, np.nan, chunks=chunks),
-                          {"units": var.units, "long_name": var.long_name})
+        for name, out in outputs.items():
+            shape = (n,) + tuple(len(coords[d]) for d in out.dims)
+            chunks = (chunk,) + tuple(len(coords[d]) for d in out.dims)
+            data[name] = (("sample",) + out.dims, da.full(shape, np.nan, chunks=chunks),
+                          {"units": out.units, "long_name": out.long_name})
         data["status"] = (("sample",), np.zeros(n, dtype=np.int8),
                           {"long_name": "evaluation status", "flag_values": FLAG_VALUES,
                            "flag_meanings": FLAG_MEANINGS})
@@ -191,7 +195,7 @@ class Archive:
         return arch
 
     # -- access -------------------------------------------------------------------------------------------------
-    def _group(self):
+    def _group(self) -> zarr.Group:
         if "group" not in self._cache:
             import zarr
 
@@ -199,10 +203,15 @@ class Archive:
             self._cache["group"] = zarr.open_group(store, mode="r" if self.read_only else "r+", zarr_format=3)
         return self._cache["group"]
 
-    def _array(self, name: str):
+    def _array(self, name: str) -> zarr.Array:
         arrays = self._cache.setdefault("arrays", {})
         if name not in arrays:
-            arrays[name] = self._group()[name]
+            import zarr
+
+            arr = self._group()[name]
+            if not isinstance(arr, zarr.Array):
+                raise ArchiveError(f"{self.path}: {name!r} is a group, not an array")
+            arrays[name] = arr
         return arrays[name]
 
     def _forget(self) -> None:
@@ -218,7 +227,7 @@ class Archive:
             raise ArchiveError(f"{self.path} is open read-only")
         self._group().attrs.update(dict(values))
 
-    def dataset(self):
+    def dataset(self) -> xr.Dataset:
         """The archive as a lazy xarray Dataset (read-only store)."""
         import xarray as xr
         import zarr
@@ -228,7 +237,7 @@ class Archive:
 
     def read(self, name: str, sl: slice | None = None) -> NDArray[Any]:
         arr = self._array(name)
-        return arr[sl] if sl is not None else arr[...]
+        return np.asarray(arr[sl] if sl is not None else arr[...])
 
     def names(self) -> list[str]:
         return [k for k, _ in self._group().arrays()]
@@ -242,13 +251,21 @@ class Archive:
         return int(self._array("status").shape[0])
 
     def output_names(self) -> list[str]:
-        return list(self._group().attrs.get("outputs", []))
+        return self._names("outputs")
 
     def input_names(self) -> list[str]:
-        return list(self._group().attrs.get("inputs", []))
+        return self._names("inputs")
+
+    def _names(self, key: str) -> list[str]:
+        value = self._group().attrs.get(key, [])
+        return [str(x) for x in value] if isinstance(value, list) else []
 
     def shape(self, name: str) -> tuple[int, ...]:
         return tuple(self._array(name).shape)
+
+    def dims(self, name: str) -> tuple[str, ...]:
+        """The dimension names of a stored variable (``('sample', ...)`` for a per-sample one)."""
+        return _dims(self._array(name))
 
     # -- writing ------------------------------------------------------------------------------------------------
     def write_chunk(self, chunk: int, values: Mapping[str, NDArray[Any]]) -> None:
@@ -259,8 +276,8 @@ class Archive:
         sl = slice(chunk * size, min((chunk + 1) * size, self.n_samples))
         names = [k for k in values if k != "status"]
         if "hashed" not in self._cache:
-            self._cache["hashed"] = [str(x) for x in self._array("hashed")[...]]
-        digests = [chunk_digest(values[name] if name in values else self._array(name)[sl])
+            self._cache["hashed"] = [str(x) for x in self.read("hashed")]
+        digests = [chunk_digest(values[name] if name in values else self.read(name, sl))
                    for name in self._cache["hashed"]]
         checkpoints.reached("chunk_write", self.path)
         for j, name in enumerate(names):
@@ -272,17 +289,17 @@ class Archive:
         self._array("status")[sl] = values["status"]
         checkpoints.reached("after_chunk", self.path)
 
-    def write_dataset(self, ds, *, drop: tuple[str, ...] = ()) -> None:
+    def write_dataset(self, ds: xr.Dataset, *, drop: tuple[str, ...] = ()) -> None:
         """Add or replace non-sample variables (the analysis) with xarray."""
         import zarr
 
         if self.read_only:
             raise ArchiveError(f"{self.path} is open read-only")
         g = self._group()
-        for name in list(ds.data_vars) + list(drop):
+        for name in [str(v) for v in ds.data_vars] + list(drop):
             if name in g:
                 del g[name]
-        for dim in ds.dims:
+        for dim in (str(d) for d in ds.dims):
             if dim in g and dim not in ("sample", "chunk", "input"):
                 del g[dim]
         self._forget()
@@ -318,17 +335,19 @@ class Archive:
             if arr.ndim and "sample" in _dims(arr) and arr.shape[0] != n_new:
                 arr.resize((n_new,) + arr.shape[1:])
         n_chunks = -(-n_new // size)
-        if g["chunk_hash"].shape[0] != n_chunks:
-            g["chunk_hash"].resize((n_chunks, g["chunk_hash"].shape[1]))
-            g["chunk"].resize((n_chunks,))
-        g["chunk"][:] = np.arange(n_chunks)
-        g["sample"][:] = np.arange(n_new)
+        self._forget()  # the handles opened before the resize know the old shapes
+        table = self._array("chunk_hash")
+        if table.shape[0] != n_chunks:
+            table.resize((n_chunks, table.shape[1]))
+            self._array("chunk").resize((n_chunks,))
+        self._array("chunk")[:] = np.arange(n_chunks)
+        self._array("sample")[:] = np.arange(n_new)
         new = slice(n_old, n_new) if n_old < n_new else slice(0, 0)
         for name, values in design.values.items():
-            g[name][new] = values[new]
-        g["design_unit"][new] = design.unit[new]
-        g["design_block"][new] = design.block[new]
-        g["design_role"][new] = design.role[new]
+            self._array(name)[new] = values[new]
+        self._array("design_unit")[new] = design.unit[new]
+        self._array("design_block")[new] = design.block[new]
+        self._array("design_role")[new] = design.role[new]
         attrs = self.attrs
         history = list(attrs.get("extensions", []))
         if not history or history[-1].get("to") != n_new:
@@ -354,7 +373,7 @@ COORD_ATTRS = {
 }
 
 
-def _dims(arr) -> tuple[str, ...]:
+def _dims(arr: zarr.Array) -> tuple[str, ...]:
     meta = arr.metadata
     names = getattr(meta, "dimension_names", None)
     return tuple(names or ())

@@ -64,9 +64,9 @@ def evaluate_chunk(model: Model, index: NDArray[np.int64], inputs: Mapping[str, 
         error = ["" if not r else r for r in reasons]
         for k, arr in outputs.items():
             bad = ~np.isfinite(arr.reshape(n, -1)).all(axis=1)
-            for i in np.nonzero(bad)[0]:
-                status[i] = Status.FAILED
-                error[i] = error[i] or f"non-finite output {k!r}"
+            for j in np.nonzero(bad)[0]:
+                status[j] = Status.FAILED
+                error[j] = error[j] or f"non-finite output {k!r}"
         status[[i for i in range(n) if reasons[i] and status[i] == Status.OK]] = Status.INVALID
         retry = [i for i in range(n) if status[i] == Status.FAILED] if n > 1 else []
     except Exception:  # noqa: BLE001 - the execution boundary: any model error becomes a recorded failure

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -12,19 +14,20 @@ from .archive import Archive
 __all__ = ["export"]
 
 
-def _plain_attrs(attrs: dict) -> dict:
-    out = {}
+def _plain_attrs(attrs: Mapping[Any, Any]) -> dict[str, str | int | float]:
+    """Attributes netCDF3 can hold: 32-bit integers, floats, strings (anything else as JSON text)."""
+    out: dict[str, str | int | float] = {}
     for k, v in attrs.items():
         if isinstance(v, bool):
-            out[k] = int(v)
+            out[str(k)] = int(v)
         elif isinstance(v, int) and not -(2**31) <= v < 2**31:
-            out[k] = str(v)  # netCDF3 attributes hold 32-bit integers at most (seeds are 63-bit)
+            out[str(k)] = str(v)  # netCDF3 attributes hold 32-bit integers at most (seeds are 63-bit)
         elif isinstance(v, (str, int, float)):
-            out[k] = v
+            out[str(k)] = v
         elif isinstance(v, (list, tuple)) and all(isinstance(x, str) for x in v):
-            out[k] = ", ".join(v)
+            out[str(k)] = ", ".join(v)
         else:
-            out[k] = json.dumps(v)
+            out[str(k)] = json.dumps(v)
     return out
 
 
@@ -39,7 +42,7 @@ def export(path: Path, fmt: str, out: Path | None = None) -> list[Path]:
         target = out / f"{name}.nc"
         import xarray as xr
 
-        def plain(var: xr.Variable) -> xr.Variable:
+        def plain(var: xr.DataArray) -> xr.Variable:
             values = var.values
             if values.dtype.kind in "OT":  # variable-length strings -> fixed-width for netCDF3
                 values = np.array([str(x) for x in values.ravel()], dtype=str).reshape(values.shape)

@@ -76,7 +76,7 @@ def plan_study(study: Study, *, pilot: int = 16, workers: int | None = None, sch
     evaluation = n * per / (w * (PARALLEL_EFFICIENCY if w > 1 else 1.0))
     analysis = 0.0
     if study.design == "sobol":
-        analysis = len(study.outputs) * 0.3 * (study.analysis.resamples / 1000) * max(study.samples / 1024, 0.1)
+        analysis = len(study.outputs) * 0.3 * (study.analysis.resamples / 1000) * max((study.samples or 0) / 1024, 0.1)
     elif study.design == "morris":
         analysis = 0.1 * len(study.outputs)
     wall = STARTUP_S + (CLUSTER_S if sched == "local" else 0.0) + evaluation + analysis

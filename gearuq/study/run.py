@@ -11,7 +11,7 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -27,6 +27,9 @@ from .schedulers import Task, run_chunks
 from .schema import Study, load_study
 from .sensitivity import ANALYSIS_DIMS, ANALYSIS_VARIABLES, analyse
 from .status import Status, status_counts
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["run_study", "RunSummary", "analyse_archive", "load_study"]
 
@@ -73,7 +76,7 @@ def run_study(
     quiet: bool = False,
     command: str = "",
     stream: TextIO | None = None,
-):
+) -> xr.Dataset:
     """Run (or resume, or extend) a study and return its archive as an xarray Dataset.
 
     Parameters

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,10 +64,10 @@ class Design:
         return self.unit.shape[0]
 
 
-def salib_problem(study: Study) -> dict:
+def salib_problem(study: Study) -> dict[str, Any]:
     """The SALib problem on the unit cube (groups when the study declares any)."""
     names = [i.name for i in study.varying]
-    problem = {"num_vars": len(names), "names": names, "bounds": [[0.0, 1.0]] * len(names)}
+    problem: dict[str, Any] = {"num_vars": len(names), "names": names, "bounds": [[0.0, 1.0]] * len(names)}
     if study.groups is not None:
         problem["groups"] = list(study.groups)
     return problem
@@ -74,7 +75,7 @@ def salib_problem(study: Study) -> dict:
 
 def _unit_design(study: Study) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.object_]]:
     d = len(study.varying)
-    n = study.samples
+    n = study.samples or 0  # a grid has no sample count
     seed = design_seed(study)
     if study.design == "sobol":
         from SALib.sample import sobol as salib_sobol
@@ -85,13 +86,13 @@ def _unit_design(study: Study) -> tuple[NDArray[np.float64], NDArray[np.int64], 
         roles = ["A"] + [f"AB{k}" for k in range(g)] + ([f"BA{k}" for k in range(g)] if study.second_order else [])
         roles.append("B")
         size = len(roles)
-        return unit, np.repeat(np.arange(n), size), np.array(roles * n, dtype=object)
+        return unit, np.repeat(np.arange(n), size), np.array(roles * n, dtype=np.object_)
     if study.design == "morris":
         from SALib.sample import morris as salib_morris
 
         unit = salib_morris.sample(salib_problem(study), n, num_levels=study.levels, seed=seed)
         size = len(study.factors) + 1
-        return unit, np.repeat(np.arange(n), size), np.full(unit.shape[0], "", dtype=object)
+        return unit, np.repeat(np.arange(n), size), np.full(unit.shape[0], "", dtype=np.object_)
     if study.design == "lhs":
         from scipy.stats import qmc
 
@@ -101,15 +102,15 @@ def _unit_design(study: Study) -> tuple[NDArray[np.float64], NDArray[np.int64], 
         except TypeError:  # scipy < 1.15
             sampler = qmc.LatinHypercube(d=d, seed=rng)
         unit = sampler.random(n)
-        return unit, np.arange(n), np.full(n, "", dtype=object)
+        return unit, np.arange(n), np.full(n, "", dtype=np.object_)
     if study.design == "mc":
         unit = np.random.default_rng(seed).random((n, d))
-        return unit, np.arange(n), np.full(n, "", dtype=object)
+        return unit, np.arange(n), np.full(n, "", dtype=np.object_)
     # grid: every combination, the first input varying slowest
-    levels = [i.values for i in study.varying]
-    pos = np.array(list(itertools.product(*[range(len(v)) for v in levels])), dtype=float).reshape(-1, d)
-    unit = pos / np.maximum(np.array([len(v) - 1 for v in levels], dtype=float), 1.0)
-    return unit, np.arange(unit.shape[0]), np.full(unit.shape[0], "", dtype=object)
+    levels = [i.values or () for i in study.varying]
+    pos = np.array(list(itertools.product(*[range(len(v)) for v in levels])), dtype=np.float64).reshape(-1, d)
+    unit = pos / np.maximum(np.array([len(v) - 1 for v in levels], dtype=np.float64), 1.0)
+    return unit, np.arange(unit.shape[0]), np.full(unit.shape[0], "", dtype=np.object_)
 
 
 def build_design(study: Study) -> Design:
@@ -119,14 +120,17 @@ def build_design(study: Study) -> Design:
     values: dict[str, NDArray[np.float64]] = {}
     j = 0
     for spec in study.inputs:
-        if spec.is_constant:
-            values[spec.name] = np.full(n, float(spec.distribution.params["value"]))  # type: ignore[union-attr]
+        dist = spec.distribution
+        if dist is not None and dist.is_constant:
+            values[spec.name] = np.full(n, float(dist.params["value"]))
             continue
         if study.design == "grid":
-            levels = np.asarray(spec.values, dtype=float)
+            levels = np.asarray(spec.values or (), dtype=float)
             idx = np.rint(unit[:, j] * max(len(levels) - 1, 1)).astype(int)
             values[spec.name] = levels[idx]
-        else:
-            values[spec.name] = spec.distribution.ppf(unit[:, j])  # type: ignore[union-attr]
+        elif dist is not None:
+            values[spec.name] = dist.ppf(unit[:, j])
+        else:  # the schema gives every input of a sampled design a distribution
+            raise ValueError(f"input {spec.name!r} has neither a distribution nor grid values")
         j += 1
     return Design(unit, values, block, role)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import os
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,7 +48,6 @@ def _warm(model: Model) -> str:
 
 
 def run_chunks(model: Model, tasks: Sequence[Task], *, scheduler: str, workers: int | None,
-               on_cluster_start: Callable[[str], None] | None = None,
                timings: dict[str, float] | None = None) -> Iterator[tuple[Task, ChunkResult]]:
     """Evaluate ``tasks`` and yield (task, result) as each finishes (in completion order).
 
@@ -85,8 +84,6 @@ def run_chunks(model: Model, tasks: Sequence[Task], *, scheduler: str, workers: 
     else:
         client = Client(scheduler, timeout="30s")
     try:
-        if on_cluster_start is not None:
-            on_cluster_start(client.scheduler.address if cluster is None else "LocalCluster")
         try:
             client.run(_warm, model)
         except Exception:  # noqa: BLE001 - warm-up is an optimisation; the tasks report real errors

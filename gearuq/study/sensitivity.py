@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +29,9 @@ from numpy.typing import NDArray
 from .sampling import bootstrap_seed, salib_problem
 from .schema import Study
 from .status import Status, status_counts
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["analyse", "AnalysisResult", "usable_rows", "QUANTILES"]
 
@@ -47,7 +50,7 @@ MIN_BLOCKS = 4
 class AnalysisResult:
     """The analysis as an xarray Dataset (``dataset``) and human-readable notes on what was done."""
 
-    dataset: Any
+    dataset: xr.Dataset
     notes: list[str] = field(default_factory=list)
 
 
@@ -107,7 +110,7 @@ def analyse(study: Study, *, unit: NDArray[np.float64], block: NDArray[np.int64]
     return AnalysisResult(ds, notes)
 
 
-def _sobol_one(problem: dict, Y: NDArray[np.float64], second: bool, resamples: int, level: float, seed: int,
+def _sobol_one(problem: dict[str, Any], Y: NDArray[np.float64], second: bool, resamples: int, level: float, seed: int,
                keep_resamples: bool) -> dict[str, Any]:
     from SALib.analyze import sobol as salib_sobol
 
@@ -118,7 +121,7 @@ def _sobol_one(problem: dict, Y: NDArray[np.float64], second: bool, resamples: i
 
 
 def _sobol(study: Study, names: list[str], outputs: dict[str, NDArray[np.float64]], keep: NDArray[np.bool_],
-           block: NDArray[np.int64], notes: list[str]):
+           block: NDArray[np.int64], notes: list[str]) -> xr.Dataset:
     import xarray as xr
 
     problem = salib_problem(study)
@@ -135,7 +138,7 @@ def _sobol(study: Study, names: list[str], outputs: dict[str, NDArray[np.float64
                                                 "ST_high", "rank_probability")}
     s2 = np.full((len(names), F, F), np.nan)
     s2c = np.full((len(names), F, F), np.nan)
-    n_base = int(study.samples)
+    n_base = int(study.samples or 0)
     levels = [n for n in (n_base // 8, n_base // 4, n_base // 2, n_base) if n >= MIN_BLOCKS]
     conv_s1 = np.full((len(names), len(levels), F), np.nan)
     conv_st = np.full((len(names), len(levels), F), np.nan)
@@ -169,7 +172,7 @@ def _sobol(study: Study, names: list[str], outputs: dict[str, NDArray[np.float64
                 rp = _sobol_one(problem, Yp, second, min(R, CONVERGENCE_RESAMPLES), level, seed, False)
                 conv_s1[o, li], conv_st[o, li] = rp["S1"], rp["ST"]
     coords = {"output": np.array(names, dtype=object), "factor": np.array(factors, dtype=object)}
-    data = {k: (("output", "factor"), v) for k, v in res.items()}
+    data: dict[str, tuple[tuple[str, ...], NDArray[Any]]] = {k: (("output", "factor"), v) for k, v in res.items()}
     if second:
         coords["factor_b"] = np.array(factors, dtype=object)
         data["S2"] = (("output", "factor", "factor_b"), s2)
@@ -204,7 +207,7 @@ def _sobol(study: Study, names: list[str], outputs: dict[str, NDArray[np.float64
 
 
 def _morris(study: Study, names: list[str], outputs: dict[str, NDArray[np.float64]], keep: NDArray[np.bool_],
-            unit: NDArray[np.float64], notes: list[str]):
+            unit: NDArray[np.float64], notes: list[str]) -> xr.Dataset:
     import xarray as xr
     from SALib.analyze import morris as salib_morris
 
@@ -237,7 +240,7 @@ def _morris(study: Study, names: list[str], outputs: dict[str, NDArray[np.float6
 
 
 def _moments(study: Study, names: list[str], outputs: dict[str, NDArray[np.float64]],
-             inputs: dict[str, NDArray[np.float64]], keep: NDArray[np.bool_]):
+             inputs: dict[str, NDArray[np.float64]], keep: NDArray[np.bool_]) -> xr.Dataset:
     import xarray as xr
     from scipy import stats
 

@@ -45,18 +45,18 @@ class VerifyReport:
 def verify_archive(path: str | Path) -> VerifyReport:
     """Check every committed chunk's hashes and every stored index of the archive at ``path``."""
     arch = Archive.open(path)
-    g = arch._group()
     attrs = arch.attrs
     mismatches: list[Mismatch] = []
     n = arch.n_samples
     size = arch.chunk_size
-    hashed = [str(x) for x in g["hashed"][...]]
-    table = g["chunk_hash"][...]
-    status = g["status"][...]
-    for name, arr in g.arrays():
-        dims = getattr(arr.metadata, "dimension_names", None) or ()
-        if dims and dims[0] == "sample" and arr.shape[0] != n:
-            mismatches.append(Mismatch(name, "(metadata)", f"has {arr.shape[0]} samples, the archive {n}"))
+    hashed = [str(x) for x in arch.read("hashed")]
+    table = arch.read("chunk_hash")
+    status = arch.read("status")
+    names = arch.names()
+    for name in names:
+        dims, shape = arch.dims(name), arch.shape(name)
+        if dims and dims[0] == "sample" and shape[0] != n:
+            mismatches.append(Mismatch(name, "(metadata)", f"has {shape[0]} samples, the archive {n}"))
     checked = pending = 0
     for c in range(table.shape[0]):
         sl = slice(c * size, min((c + 1) * size, n))
@@ -67,35 +67,36 @@ def verify_archive(path: str | Path) -> VerifyReport:
                 mismatches.append(Mismatch("status", f"chunk {c}", "statuses written without the chunk's hashes"))
             continue
         checked += 1
-        for name, stored in zip(hashed, row):
-            if chunk_digest(g[name][sl]) != stored:
+        for name, digest in zip(hashed, row, strict=True):
+            if chunk_digest(arch.read(name, sl)) != digest:
                 mismatches.append(Mismatch(name, f"chunk {c} (samples {sl.start}-{sl.stop - 1})",
                                            "values do not match the hash written with the chunk"))
     indices = 0
-    analysed = [v for v in ANALYSIS_VARIABLES if v in g]
+    analysed = [v for v in ANALYSIS_VARIABLES if v in names]
     if analysed:
         study = parse_study(attrs["study_toml"])
         if study.samples is not None and attrs.get("samples") and int(attrs["samples"]) != study.samples:
             study = study.with_samples(int(attrs["samples"]))
-        outputs = {name: np.asarray(g[name][...]) for name in study.outputs}
-        inputs = {name: np.asarray(g[name][...]) for name in arch.input_names()}
-        fresh = analyse(study, unit=np.asarray(g["design_unit"][...]), block=np.asarray(g["design_block"][...]),
-                        status=status, outputs=outputs, inputs=inputs).dataset
+        outputs = {name: arch.read(name) for name in study.outputs}
+        inputs = {name: arch.read(name) for name in arch.input_names()}
+        fresh = analyse(study, unit=arch.read("design_unit"), block=arch.read("design_block"), status=status,
+                        outputs=outputs, inputs=inputs).dataset
         ds = arch.dataset()
         for name in analysed:
-            stored = ds[name].values
+            stored = np.asarray(ds[name].values)
             if name not in fresh:
                 mismatches.append(Mismatch(name, "", "stored, but the analysis of the stored outputs has none"))
                 continue
-            new = fresh[name].values
+            new = np.asarray(fresh[name].values)
             indices += stored.size
-            same = (stored == new) | (np.isnan(stored) & np.isnan(new)) | np.isclose(stored, new, rtol=1e-12,
-                                                                                     atol=0.0)
             if stored.shape != new.shape:
                 mismatches.append(Mismatch(name, "", f"shape {stored.shape}, recomputed {new.shape}"))
                 continue
+            same = (stored == new) | (np.isnan(stored) & np.isnan(new)) | np.isclose(stored, new, rtol=1e-12,
+                                                                                     atol=0.0)
             for flat in np.nonzero(~same.ravel())[0][:5]:
                 pos = np.unravel_index(flat, stored.shape)
-                label = ", ".join(f"{d}={ds[name][d].values[i]}" for d, i in zip(ds[name].dims, pos))
-                mismatches.append(Mismatch(name, f"[{label}]", f"stored {float(stored[pos]):.17g}, recomputed {float(new[pos]):.17g}"))
+                label = ", ".join(f"{d}={ds[name][d].values[i]}" for d, i in zip(ds[name].dims, pos, strict=True))
+                mismatches.append(Mismatch(name, f"[{label}]", f"stored {float(stored[pos]):.17g}, recomputed "
+                                                               f"{float(new[pos]):.17g}"))
     return VerifyReport(checked, pending, indices, mismatches)

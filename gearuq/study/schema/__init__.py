@@ -5,6 +5,7 @@ wrong, what is allowed, a suggestion for a misspelt key; the line and column whe
 Nothing here runs or imports user code: a declared ``[model] entry`` is only checked for its form.
 
 * :mod:`.keys`: the key table, one row per key (type, default, allowed values, units, rules, meaning, doc anchor);
+* :mod:`.types`: the value types of the rows (the checks of one value, their docs and JSON Schema);
 * :mod:`.parse`: the structural pass, driven by the table;
 * :mod:`.checks`: the domain pass (rules between keys, against the model) that builds the :class:`Study`;
 * :mod:`.model`: the frozen dataclasses of a validated study;

@@ -25,7 +25,7 @@ from .units import UNIT_CONVERSIONS
 
 __all__ = ["build_study"]
 
-T = TypeVar("T")
+T = TypeVar("T", ExecutionSpec, AnalysisSpec)
 
 MODEL_KEYS = section("model").key_names
 #: Table 2's range of Ra [um], the range of a sampled Ra unless ra_extrapolation is set
