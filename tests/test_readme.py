@@ -21,4 +21,8 @@ def test_setup_commands_are_marked_and_ci_reads_the_test_command():
     test = README.split("<!-- test-command -->")[1].split("```bash\n")[1].split("\n")[0]
     assert "python -m gearuq run studies/sobol.toml" in main and "pip install" in main
     assert "pytest" in test and "pip install" in test
-    assert "test-command" in (ROOT / ".ci" / "run").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "test-command" in ci
+    # lint and types are enforced with the project's own dev extra
+    assert 'pip install -q ".[dev]"' in ci and ".venv/bin/ruff check . || status=1" in ci
+    assert ".venv/bin/mypy gearuq || status=1" in ci and 'exit "$status"' in ci
