@@ -48,7 +48,6 @@ __all__ = ["Archive", "open_archive", "archive_path", "versions", "chunk_digest"
 
 FORMAT_VERSION = 1
 STATE_KEY = "gearuq_state"
-PER_SAMPLE = ("status", "error", "wall_time", "worker")
 HASHED_PER_SAMPLE = ("status", "error")
 
 

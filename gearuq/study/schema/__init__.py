@@ -16,13 +16,13 @@ Nothing here runs or imports user code: a declared ``[model] entry`` is only che
 The reference of every key is ``docs/study-file.md``.
 """
 
-from .keys import DESIGNS, KEYS, ON_FAILURE, SCHEDULER_WORDS, SECTIONS, Key, Section
+from .keys import DESIGNS, ON_FAILURE, SCHEDULER_WORDS, SECTIONS, Key, Section
 from .load import load_study, parse_study
 from .model import AnalysisSpec, ExecutionSpec, InputSpec, ModelSpec, Study, content_hash, evaluation_count
 from .units import UNIT_CONVERSIONS
 
 __all__ = [
     "Study", "InputSpec", "ModelSpec", "ExecutionSpec", "AnalysisSpec", "load_study", "parse_study", "DESIGNS",
-    "ON_FAILURE", "SCHEDULER_WORDS", "UNIT_CONVERSIONS", "SECTIONS", "KEYS", "Key", "Section", "content_hash",
+    "ON_FAILURE", "SCHEDULER_WORDS", "UNIT_CONVERSIONS", "SECTIONS", "Key", "Section", "content_hash",
     "evaluation_count",
 ]

@@ -12,7 +12,6 @@ depends on other keys, one rule in ``checks``).
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,7 +34,7 @@ from .types import (
 )
 
 __all__ = ["ValueType", "Text", "Integer", "Number", "Boolean", "Table", "Interval", "NumberList", "TextList",
-           "Key", "FreeKeys", "Section", "SECTIONS", "KEYS", "INVALID", "DESIGNS", "RANDOM_DESIGNS", "ON_FAILURE",
+           "Key", "FreeKeys", "Section", "SECTIONS", "INVALID", "DESIGNS", "RANDOM_DESIGNS", "ON_FAILURE",
            "SCHEDULER_WORDS", "REQUIRED", "show", "closest", "section"]
 
 DESIGNS = ("sobol", "grid", "lhs", "morris", "mc")
@@ -72,10 +71,6 @@ class Key:
     @property
     def always_required(self) -> bool:
         return bool(self.missing)
-
-    @property
-    def dotted(self) -> str:
-        return f"{self.section}.{self.name}"
 
     @property
     def anchor(self) -> str:
@@ -244,8 +239,6 @@ SECTIONS: tuple[Section, ...] = (
     Section("analysis", False, "", "How the stored outputs are analysed.", keys=_ANALYSIS),
 )
 
-#: every key, by its dotted name ('study.name', 'inputs.NAME.bounds', ...)
-KEYS: Mapping[str, Key] = {k.dotted: k for s in SECTIONS for k in s.keys}
 
 
 def section(name: str) -> Section:
