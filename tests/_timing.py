@@ -1,10 +1,10 @@
 """Wall-clock bounds for tests, scaled from a pilot measured on the machine as it is now.
 
 No test assumes an idle machine. A bound is a number of *paces*; a pace is the time this machine takes, now, to
-start Python and import the study stack (``python -c "import gearuq.study.run"``: the work every subprocess of
-the tests begins with), the median of three runs, measured again when the last measurement is more than five
-minutes old. On the idle 2-core reference machine a pace is about 1.5 s, so ``bound(100)`` is about 150 s there
-and grows with the load. Bounds only catch hangs; timings belong in ``benchmarks/``.
+start Python and import the study stack (:data:`PILOT`: the work every subprocess of the tests begins with),
+the median of three runs, measured again when the last measurement is more than five minutes old. On the idle
+2-core reference machine a pace is about 1.5 s, so ``bound(100)`` is about 150 s there and grows with the
+load. Bounds only catch hangs; timings belong in ``benchmarks/``.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ import sys
 import time
 
 _MAX_AGE_S = 300.0
+#: gearuq imports xarray, zarr, dask and SALib lazily: the pilot imports them as a run does
+PILOT = "import gearuq.study.run, xarray, zarr, dask.distributed, SALib.analyze.sobol"
 _measured: tuple[float, float] | None = None  # (when, pace)
 
 
@@ -26,7 +28,7 @@ def pace() -> float:
         times = []
         for _ in range(3):
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-c", "import gearuq.study.run"], check=True, capture_output=True)
+            subprocess.run([sys.executable, "-c", PILOT], check=True, capture_output=True)
             times.append(time.perf_counter() - t0)
         _measured = (time.monotonic(), statistics.median(times))
     return _measured[1]
