@@ -43,67 +43,72 @@ def _examples(cmd: str) -> str:
 
 # ----------------------------------------------------------------------------------------------------------------
 
+#: parameter group -> its title in the terminal and in Markdown (docs/model-reference.md)
+PARAMETER_GROUPS = {
+    "pair": ("Gear pair (fixed per study, set under [model])", "Gear pair (fixed per study, set under `[model]`)"),
+    "settings": ("Model settings (fixed per study, set under [model])",
+                 "Model settings (fixed per study, set under `[model]`)"),
+    "sample": ("Per-sample parameters (study inputs under [inputs.NAME], or fixed under [model])",
+               "Per-sample parameters (study inputs, or fixed under `[model]`)"),
+}
+
+
+def _parameter_rows(group: str) -> list[tuple[str, str, str, str, str, str, str]]:
+    """(name, symbol, unit, default, valid range, source, meaning) of each parameter of ``group``."""
+    from .physics.params import parameter_table
+
+    rows = []
+    for r in parameter_table():
+        if r.group == group:
+            default = "-" if r.default is None else (f"{r.default:g}" if isinstance(r.default, float)
+                                                     else str(r.default))
+            rows.append((r.name, r.symbol, r.unit, default, r.range_text(), r.source, r.description))
+    return rows
+
+
+def _output_rows() -> list[tuple[str, str, str, str, str | None]]:
+    """(name, unit, dimensions, definition, series) of each output of the gear chain."""
+    from .physics.chain import OUTPUTS
+
+    return [(name, o.unit, ", ".join(("sample",) + o.dims), o.long_name, o.series) for name, o in OUTPUTS.items()]
+
+
 def _markdown_tables(outputs: bool) -> str:
     """The parameter (or output) tables as Markdown, as embedded in docs/model-reference.md."""
-    from .physics.params import parameter_table
 
     def cell(text: object) -> str:
         return str(text).replace("|", "\\|")
 
     lines: list[str] = []
     if outputs:
-        from .physics.chain import OUTPUTS
-
         lines += ["| output | unit | dimensions | definition |", "|---|---|---|---|"]
-        for name, o in OUTPUTS.items():
-            dims = ", ".join(("sample",) + o.dims)
-            kind = f" (series `{o.series}`)" if o.series else ""
-            lines.append(f"| `{name}` | {cell(o.unit)} | {dims} | {cell(o.long_name)}{kind} |")
+        for name, unit, dims, definition, series in _output_rows():
+            kind = f" (series `{series}`)" if series else ""
+            lines.append(f"| `{name}` | {cell(unit)} | {dims} | {cell(definition)}{kind} |")
         return "\n".join(lines) + "\n"
-    titles = {"pair": "Gear pair (fixed per study, set under `[model]`)",
-              "settings": "Model settings (fixed per study, set under `[model]`)",
-              "sample": "Per-sample parameters (study inputs, or fixed under `[model]`)"}
-    for group, title in titles.items():
+    for group, (_, title) in PARAMETER_GROUPS.items():
         lines += ["", f"**{title}**", "", "| name | symbol | unit | default | valid range | source | meaning |",
                   "|---|---|---|---|---|---|---|"]
-        for r in parameter_table():
-            if r.group != group:
-                continue
-            default = "-" if r.default is None else (f"{r.default:g}" if isinstance(r.default, float)
-                                                     else str(r.default))
-            lines.append(f"| `{r.name}` | {cell(r.symbol)} | {cell(r.unit)} | {cell(default)} | "
-                         f"{cell(r.range_text())} | {cell(r.source)} | {cell(r.description)} |")
+        for name, *rest in _parameter_rows(group):
+            lines.append(f"| `{name}` | " + " | ".join(cell(c) for c in rest) + " |")
     return "\n".join(lines).lstrip("\n") + "\n"
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
-    from .physics.params import parameter_table
-
     if args.markdown:
         print(_markdown_tables(args.outputs), end="")
         return EXIT_OK
     if args.outputs:
-        from .physics.chain import OUTPUTS
-
         print(f"{'output':<28}{'unit':<6}{'dims':<22}definition")
-        for name, o in OUTPUTS.items():
-            dims = ", ".join(("sample",) + o.dims)
-            kind = f" [series '{o.series}']" if o.series else ""
-            print(f"{name:<28}{o.unit:<6}{dims:<22}{o.long_name}{kind}")
+        for name, unit, dims, definition, series in _output_rows():
+            kind = f" [series '{series}']" if series else ""
+            print(f"{name:<28}{unit:<6}{dims:<22}{definition}{kind}")
         return EXIT_OK
-    rows = parameter_table()
-    groups = {"pair": "Gear pair (fixed per study, set under [model])",
-              "settings": "Model settings (fixed per study, set under [model])",
-              "sample": "Per-sample parameters (study inputs under [inputs.NAME], or fixed under [model])"}
-    for group, title in groups.items():
+    for group, (title, _) in PARAMETER_GROUPS.items():
         print(f"\n{title}")
         print(f"  {'name':<32}{'symbol':<10}{'unit':<9}{'default':<14}{'range':<56}source")
-        for r in rows:
-            if r.group != group:
-                continue
-            default = "-" if r.default is None else (f"{r.default:g}" if isinstance(r.default, float)
-                                                     else str(r.default))
-            print(f"  {r.name:<32}{r.symbol:<10}{r.unit:<9}{default:<14}{r.range_text():<56}{r.source}")
+        for name, symbol, unit, default, rng, source, _meaning in _parameter_rows(group):
+            print(f"  {name:<32}{symbol:<10}{unit:<9}{default:<14}{rng:<56}{source}")
     return EXIT_OK
 
 
