@@ -18,6 +18,7 @@ from typing import Any
 from ...physics.chain import SERIES
 from ...physics.params import PRESETS
 from ..distributions import DISTRIBUTIONS
+from ..errors import REFERENCE
 from .types import (
     INVALID,
     Boolean,
@@ -41,7 +42,6 @@ DESIGNS = ("sobol", "grid", "lhs", "morris", "mc")
 RANDOM_DESIGNS = ("sobol", "lhs", "morris", "mc")
 SCHEDULER_WORDS = ("local", "synchronous")
 ON_FAILURE = ("drop", "refuse", "keep_invalid")
-REFERENCE = "docs/study-file.md"
 
 NAME_RE = re.compile(r"^(?!.*\.\.)[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 IDENT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")
