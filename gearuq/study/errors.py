@@ -31,8 +31,14 @@ class Problem:
 
     def __str__(self) -> str:
         text = f"[{display_key(self.key)}] {self.message}" if self.key else self.message
-        if self.allowed:
-            text += f"; allowed: {self.allowed}"
+        guess, rest = "", self.allowed
+        if rest.startswith("did you mean"):  # a suggestion reads as one, then what is allowed (if more is said)
+            head, sep, tail = rest.partition("?")
+            guess, rest = head + sep, tail.strip()
+        if guess:
+            text += f"; {guess}" + (f" (allowed: {rest})" if rest else "")
+        elif rest:
+            text += f"; allowed: {rest}"
         return display_key(text)  # names from the file may carry control characters
 
 
@@ -45,7 +51,10 @@ class StudyError(ValueError):
         where = str(self.path) if self.path is not None else "study"
         lines = [f"{where}: {len(self.problems)} problem{'s' if len(self.problems) != 1 else ''}"]
         lines += [f"  {p}" for p in self.problems]
-        anchors = sorted({display_key(p.key.split(".")[0]) for p in self.problems if p.key})
+        from .schema.keys import SECTIONS
+
+        known = {s.name for s in SECTIONS}
+        anchors = sorted({p.key.split(".")[0].split("[")[0] for p in self.problems if p.key} & known)
         if anchors:
             lines.append(f"  see {REFERENCE} (sections: {', '.join('[' + a + ']' for a in anchors)})")
         super().__init__("\n".join(lines))
@@ -53,3 +62,13 @@ class StudyError(ValueError):
 
 class ArchiveError(RuntimeError):
     """An archive cannot be created, resumed or read as asked (exit status 2: a usage problem)."""
+
+
+class ArchiveCorrupt(ArchiveError):
+    """An archive is damaged: unreadable metadata or chunks, or values that do not match their hashes (exit status
+    4, as a mismatch found by ``verify``)."""
+
+
+class UsageError(RuntimeError):
+    """A command-line argument, or the environment it names (a folder, a scheduler), cannot be used as asked (exit
+    status 2). The message is one line naming the argument or path and the cause."""

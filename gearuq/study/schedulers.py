@@ -2,28 +2,55 @@
 
 Schedulers: ``synchronous`` (in this process), ``local`` (a Dask LocalCluster of
 single-threaded worker processes, one per core, kept warm for the whole run), or
-the address of an existing Dask scheduler. Results come back in completion
-order; the caller writes them (it is the archive's only writer).
+the address of an existing Dask scheduler (checked by :func:`check_scheduler`
+before a run writes anything). Results come back in completion order; the caller
+writes them (it is the archive's only writer).
+
+No wait of the run process is unbounded (:class:`Patience` holds every bound).
+The loop only sleeps in bounded waits and sorts the futures by their state
+itself: a finished result is fetched with a timeout, and a result that died with
+its worker is left to the scheduler, which computes it again (the run still
+holds its future); at most one fetch may time out per pass, so the watchdogs run
+on time. Every ``poll`` seconds the watchdogs ask the scheduler (with a timeout)
+which workers are alive (a worker is alive when its heartbeat changed within
+``stall`` seconds): a job held by a frozen worker, or whose result could not be
+fetched twice, is duplicated onto a live worker (the first copy to finish wins;
+evaluations are deterministic); with no live worker for ``no_worker`` seconds,
+everything unresolved is recorded failed with the reason, and the run ends. A
+chunk whose worker dies (twice, with the local cluster's ``allowed-failures``) is
+retried sample by sample, so a sample that kills its worker every time is
+recorded failed with the full reason while the others of its chunk complete.
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import os
+import socket
 import time
-from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Generator, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from itertools import count
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import UsageError
 from .execute import ChunkResult, evaluate_chunk, worker_name
 from .models import Model
 from .status import Status
 
-__all__ = ["Task", "run_chunks"]
+__all__ = ["Task", "run_chunks", "Patience", "check_scheduler", "SchedulerError", "MAX_WORKERS"]
 
+#: The most worker processes ``--workers`` and ``[execution] workers`` accept.
+MAX_WORKERS = 4096
+_EXAMPLE = "tcp://HOST:PORT, e.g. tcp://10.0.0.5:8786"
+
+
+class SchedulerError(UsageError):
+    """A scheduler address that cannot be used (exit status 2): one line naming the address and what was tried."""
 
 
 @dataclass(frozen=True)
@@ -35,9 +62,40 @@ class Task:
     inputs: dict[str, NDArray[np.float64]]
 
 
+@dataclass(frozen=True)
+class Patience:
+    """The bound of every wait of a run on a Dask cluster [s]; the environment variables override the defaults."""
+
+    poll: float = 1.0  # between two passes of the watchdogs
+    gather: float = 10.0  # to fetch one finished result (GEARUQ_GATHER_TIMEOUT)
+    rpc: float = 5.0  # one question to the scheduler
+    stall: float = 60.0  # without a heartbeat, after which a worker counts as frozen (GEARUQ_STALL_TIMEOUT)
+    no_worker: float = 300.0  # without a live worker, after which what remains is failed (GEARUQ_NO_WORKER_TIMEOUT)
+    connect: float = 10.0  # to connect to a scheduler (GEARUQ_CONNECT_TIMEOUT)
+    warm: float = 300.0  # for the workers' warm-up (loading the compiled kernels)
+
+    @classmethod
+    def from_environment(cls, environ: Mapping[str, str] | None = None) -> Patience:
+        env = os.environ if environ is None else environ
+        values: dict[str, float] = {}
+        for name, var in (("gather", "GEARUQ_GATHER_TIMEOUT"), ("stall", "GEARUQ_STALL_TIMEOUT"),
+                          ("no_worker", "GEARUQ_NO_WORKER_TIMEOUT"), ("connect", "GEARUQ_CONNECT_TIMEOUT")):
+            text = env.get(var, "").strip()
+            if not text:
+                continue
+            try:
+                value = float(text)
+            except ValueError:
+                value = float("nan")
+            if not 0.0 < value < 1e6:
+                raise UsageError(f"{var}={text!r}: must be a number of seconds above 0")
+            values[name] = value
+        return cls(**values)
+
+
 def _lost(task: Task, reason: str) -> ChunkResult:
     n = len(task.index)
-    return ChunkResult(task.index, {}, np.full(n, Status.FAILED, dtype=np.int8), [reason[:2000]] * n,
+    return ChunkResult(task.index, {}, np.full(n, Status.FAILED, dtype=np.int8), [reason] * n,
                        np.full(n, np.nan), "", 0)
 
 
@@ -47,116 +105,388 @@ def _warm(model: Model) -> str:
     return worker_name()
 
 
-def run_chunks(model: Model, tasks: Sequence[Task], *, scheduler: str, workers: int | None,
-               timings: dict[str, float] | None = None) -> Iterator[tuple[Task, ChunkResult]]:
-    """Evaluate ``tasks`` and yield (task, result) as each finishes (in completion order).
+# -- checking an address -------------------------------------------------------------------------------------------
 
-    A chunk whose worker dies is retried sample by sample on the cluster, so a sample that kills its worker
-    every time is recorded failed (with the reason) while the others of its chunk complete; a run whose
-    cluster has no worker left for a while records what remains as failed. It never hangs.
+def check_scheduler(address: str, timeout: float = 5.0) -> str:
+    """The normalised address of the Dask scheduler at ``address`` (``tcp://HOST:PORT``; the scheme may be left
+    out), after checking its form, resolving its host, connecting, and asking it what it is; otherwise
+    :class:`SchedulerError` with one line naming the address and what was tried."""
+    where = f"scheduler {address!r}"
+    if not address or address != address.strip() or any(c.isspace() or not c.isprintable() for c in address):
+        raise SchedulerError(f"{where}: empty, or contains spaces or control characters; expected {_EXAMPLE}")
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    full = address if "://" in address else "tcp://" + address
+    try:
+        scheme, location = parse_address(full, strict=True)
+    except ValueError as err:
+        raise SchedulerError(f"{where}: malformed ({err}); expected {_EXAMPLE}") from None
+    if scheme != "tcp":
+        return _check_by_connecting(address, where, timeout)
+    try:
+        host, port = parse_host_port(location)
+    except (ValueError, TypeError) as err:
+        raise SchedulerError(f"{where}: malformed ({err}); expected {_EXAMPLE}") from None
+    if not host:
+        raise SchedulerError(f"{where}: no host; expected {_EXAMPLE}")
+    if not isinstance(port, int) or not 0 < port < 65536:
+        raise SchedulerError(f"{where}: port {port} is outside 1..65535")
+    try:
+        socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError) as err:
+        raise SchedulerError(f"{where}: cannot resolve the host {host!r} ({getattr(err, 'strerror', None) or err})"
+                             ) from None
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except ConnectionRefusedError:
+        raise SchedulerError(f"{where}: connection refused by {host}:{port} (no scheduler listening there)") from None
+    except TimeoutError:
+        raise SchedulerError(f"{where}: no answer from {host}:{port} within {timeout:g} s (host down or "
+                             "firewalled)") from None
+    except OSError as err:
+        raise SchedulerError(f"{where}: cannot connect to {host}:{port} ({err.strerror or err})") from None
+    normalised = f"tcp://{host}:{port}" if ":" not in host else f"tcp://[{host}]:{port}"
+    try:
+        identity = asyncio.run(asyncio.wait_for(_identity(normalised, timeout), timeout + 1.0))
+    except BaseException as err:  # noqa: BLE001 - a non-Dask service makes the comm raise anything (MemoryError seen)
+        if isinstance(err, KeyboardInterrupt):
+            raise
+        raise SchedulerError(f"{where}: {host}:{port} accepts connections but does not answer as a Dask scheduler "
+                             f"({type(err).__name__})") from None
+    kind = identity.get("type") if isinstance(identity, dict) else None
+    if kind != "Scheduler":
+        raise SchedulerError(f"{where}: {host}:{port} is a Dask {kind or 'service'}, not a scheduler")
+    return normalised
+
+
+async def _identity(address: str, timeout: float) -> Any:
+    from distributed.comm import connect
+
+    comm = await connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        return await comm.read()
+    finally:
+        comm.abort()
+
+
+def _check_by_connecting(address: str, where: str, timeout: float) -> str:
+    """Schemes other than tcp (tls, ucx, ws, ...) need the Dask configuration (security, transports): connect."""
+    from dask.distributed import Client
+
+    try:
+        client = Client(address, timeout=f"{timeout}s", set_as_default=False)
+    except BaseException as err:  # noqa: BLE001 - whatever the transport raises, it is the same answer
+        if isinstance(err, KeyboardInterrupt):
+            raise
+        first = str(err).splitlines()[0] if str(err) else ""
+        raise SchedulerError(f"{where}: cannot connect ({type(err).__name__}{': ' + first if first else ''})"
+                             ) from None
+    try:
+        client.close(timeout=timeout)
+    except Exception:  # noqa: BLE001, S110 - the connection worked; closing it is best effort
+        pass
+    return address
+
+
+# -- the loop ------------------------------------------------------------------------------------------------------
+
+Unit = tuple[int, int | None]  # (chunk, position of a sample in it; None: the whole chunk)
+
+
+@dataclass
+class _Job:
+    unit: Unit
+    task: Task
+    future: Any
+    gather_failures: int = 0
+    duplicated: bool = False
+    on_stalled: bool = False
+
+
+@dataclass
+class _Loop:
+    """The run's Dask loop: submits the tasks and yields (task, result) per chunk, each exactly once."""
+
+    client: Any
+    model: Model
+    tasks: Sequence[Task]
+    patience: Patience
+    cluster: Any = None
+    n_workers: int = 0
+    jobs: dict[Any, _Job] = field(default_factory=dict)
+    resolved: set[Unit] = field(default_factory=set)
+    split: dict[int, dict[int, ChunkResult]] = field(default_factory=dict)  # chunk -> position -> result
+    heartbeats: dict[str, tuple[Any, float]] = field(default_factory=dict)  # worker -> (last_seen, when changed)
+    no_live_since: float | None = None
+    last_check: float = 0.0
+    workers_seen: dict[str, Any] = field(default_factory=dict)
+    _keys: Iterator[int] = field(default_factory=count)
+    _tag: str = field(default_factory=lambda: f"{os.getpid()}-{time.monotonic_ns()}")
+
+    def __post_init__(self) -> None:
+        self.by_chunk = {t.chunk: t for t in self.tasks}
+
+    # bookkeeping
+    def _task(self, unit: Unit) -> Task:
+        task = self.by_chunk[unit[0]]
+        return task if unit[1] is None else _one(task, unit[1])
+
+    def _submit(self, unit: Unit, workers: list[str] | None = None) -> Iterator[tuple[Task, ChunkResult]]:
+        task = self._task(unit)
+        key = f"gearuq-chunk-{unit[0]}-{'all' if unit[1] is None else unit[1]}-{next(self._keys)}-{self._tag}"
+        where: dict[str, Any] = {"workers": workers, "allow_other_workers": True} if workers else {}
+        try:
+            fut = self.client.submit(evaluate_chunk, self.model, task.index, task.inputs, pure=False, key=key,
+                                     **where)
+        except Exception as err:  # noqa: BLE001 - a closed client: the unit cannot run any more
+            yield from self._resolve(unit, _lost(task, f"could not be submitted to the cluster: "
+                                                       f"{type(err).__name__}: {err}"))
+            return
+        self.jobs[fut] = _Job(unit, task, fut)
+
+    def _release(self, unit: Unit) -> None:
+        for fut, job in list(self.jobs.items()):
+            if job.unit == unit:
+                del self.jobs[fut]
+                try:
+                    fut.release()
+                except Exception:  # noqa: BLE001, S110 - forgetting a future is best effort
+                    pass
+
+    def _resolve(self, unit: Unit, result: ChunkResult) -> Iterator[tuple[Task, ChunkResult]]:
+        self._release(unit)
+        if unit in self.resolved:
+            return
+        self.resolved.add(unit)
+        chunk, pos = unit
+        task = self.by_chunk[chunk]
+        if pos is None:
+            yield task, result
+            return
+        parts = self.split[chunk]
+        parts[pos] = result
+        if len(parts) == len(task.index):
+            del self.split[chunk]
+            yield task, _assemble(task, parts)
+
+    def _split(self, unit: Unit) -> Iterator[tuple[Task, ChunkResult]]:
+        """A chunk whose worker was lost: evaluate its samples one by one."""
+        self._release(unit)
+        if unit in self.resolved:
+            return
+        self.resolved.add(unit)
+        self.split[unit[0]] = {}
+        for i in range(len(self.by_chunk[unit[0]].index)):
+            yield from self._submit((unit[0], i))
+
+    def unresolved(self) -> list[Unit]:
+        units: list[Unit] = [(t.chunk, None) for t in self.tasks if (t.chunk, None) not in self.resolved]
+        for chunk, parts in self.split.items():
+            units += [(chunk, i) for i in range(len(self.by_chunk[chunk].index)) if i not in parts]
+        return units
+
+    # the loop
+    def run(self) -> Iterator[tuple[Task, ChunkResult]]:
+        for task in self.tasks:
+            yield from self._submit((task.chunk, None))
+        self.last_check = time.monotonic()
+        while self.unresolved():
+            self._sleep()
+            yield from self._collect()
+            if time.monotonic() - self.last_check >= self.patience.poll:
+                self.last_check = time.monotonic()
+                stop = yield from self._watch()
+                if stop:
+                    return
+            if not self.jobs and self.unresolved():  # nothing in flight (every submit failed): resubmit
+                for unit in self.unresolved():
+                    yield from self._submit(unit)
+
+    def _sleep(self) -> None:
+        """Wait until a future changes state, at most ``poll`` seconds (wait() is only a bounded sleep here)."""
+        from dask.distributed import wait
+
+        pending = [f for f in self.jobs if f.status == "pending"]
+        if not pending:
+            time.sleep(min(self.patience.poll, 0.2))
+            return
+        try:
+            wait(pending, timeout=self.patience.poll, return_when="FIRST_COMPLETED")
+        except Exception:  # noqa: BLE001, S110 - timeout, a cancelled future, a closed client: sorted out below
+            pass
+
+    def _collect(self) -> Iterator[tuple[Task, ChunkResult]]:
+        """Sort out every future by its state; fetch finished results (at most one fetch may time out)."""
+        budget = True
+        for fut, job in list(self.jobs.items()):
+            if fut not in self.jobs:  # released with its unit meanwhile
+                continue
+            state = fut.status
+            if state == "finished":
+                if not budget or job.on_stalled:
+                    continue
+                try:
+                    result = fut.result(timeout=self.patience.gather)
+                except (TimeoutError, asyncio.CancelledError, OSError):
+                    # its worker died (or froze) holding the result: the scheduler computes it again
+                    job.gather_failures += 1
+                    budget = False
+                    continue
+                except Exception:  # noqa: BLE001, S112 - it changed state meanwhile: the next pass sees it
+                    continue
+                if isinstance(result, ChunkResult):
+                    yield from self._resolve(job.unit, result)
+            elif state == "error":
+                try:
+                    err: BaseException | None = fut.exception(timeout=self.patience.gather)
+                except Exception as exc:  # noqa: BLE001 - the error itself could not be fetched
+                    err = exc
+                if job.unit[1] is None and len(job.task.index) > 1:
+                    yield from self._split(job.unit)
+                else:
+                    yield from self._resolve(job.unit, _lost(job.task, f"lost on the cluster: {type(err).__name__}: "
+                                                                       f"{err}"))
+            elif state == "cancelled":  # the scheduler forgot it (restarted, or the client reconnected)
+                del self.jobs[fut]
+                if job.unit not in self.resolved and not any(j.unit == job.unit for j in self.jobs.values()):
+                    yield from self._submit(job.unit)
+
+    def _scheduler(self, method: str, **kwargs: Any) -> Any:
+        return self.client.sync(getattr(self.client.scheduler, method), callback_timeout=self.patience.rpc, **kwargs)
+
+    def _watch(self) -> Generator[tuple[Task, ChunkResult], None, bool]:
+        """The watchdogs; the generator's value is True when the run must end (no live worker)."""
+        now = time.monotonic()
+        if self.cluster is not None and self.n_workers and len(self.cluster.workers) < self.n_workers:
+            try:  # a nanny closed for good: start another (non-blocking)
+                self.cluster.scale(self.n_workers)
+            except Exception:  # noqa: BLE001, S110 - the watchdog below bounds a cluster that cannot recover
+                pass
+        try:
+            info = self.client.sync(self.client._update_scheduler_info, n_workers=-1,
+                                    callback_timeout=self.patience.rpc)
+            workers = dict(info.get("workers", {})) if isinstance(info, Mapping) else {}
+        except Exception:  # noqa: BLE001 - an unresponsive scheduler: no live worker
+            workers = {}
+        live = set()
+        for address, w in workers.items():
+            seen = w.get("last_seen") if isinstance(w, Mapping) else None
+            before = self.heartbeats.get(address)
+            if before is None or before[0] != seen:
+                self.heartbeats[address] = (seen, now)
+            if now - self.heartbeats[address][1] < self.patience.stall:
+                live.add(address)
+        stalled = set(workers) - live
+        if live:
+            self.no_live_since = None
+        elif self.no_live_since is None:
+            self.no_live_since = now
+        elif now - self.no_live_since > self.patience.no_worker:
+            reason = (f"lost on the cluster: no live Dask worker for {self.patience.no_worker:.0f} s (the scheduler "
+                      f"knows {len(workers)} worker(s), {len(stalled)} not heard from for "
+                      f"{self.patience.stall:.0f} s); --resume evaluates it again")
+            for unit in self.unresolved():
+                yield from self._resolve(unit, _lost(self._task(unit), reason))
+            return True
+        stuck_results = [j for j in self.jobs.values() if j.gather_failures >= 2]
+        if live and (stalled or stuck_results):
+            try:
+                keys = [f.key for f in self.jobs]
+                holders = self._scheduler("who_has", keys=keys)
+                running = self._scheduler("processing", workers=sorted(stalled)) if stalled else {}
+            except Exception:  # noqa: BLE001 - no answer this time: the next pass asks again
+                return False
+            held = {k for k, ws in dict(holders).items() if ws and set(ws) <= stalled}
+            on_stalled = held | {k for w in stalled for k in dict(running).get(w, ())}
+            stuck: list[Unit] = []
+            for fut, job in self.jobs.items():
+                job.on_stalled = fut.key in held  # fetching its result would only time out
+                if (fut.key in on_stalled or job.gather_failures >= 2) and not job.duplicated \
+                        and job.unit not in stuck:
+                    stuck.append(job.unit)
+            for unit in stuck:
+                yield from self._submit(unit, workers=sorted(live))
+                for job in self.jobs.values():
+                    if job.unit == unit:
+                        job.duplicated = True  # one copy per unit: the first to finish wins
+        return False
+
+
+def run_chunks(model: Model, tasks: Sequence[Task], *, scheduler: str, workers: int | None,
+               timings: dict[str, float] | None = None,
+               patience: Patience | None = None) -> Iterator[tuple[Task, ChunkResult]]:
+    """Evaluate ``tasks`` and yield (task, result) as each finishes (in completion order), each exactly once.
+
+    Every wait is bounded (:class:`Patience`, module docstring): a lost result is computed again or recorded failed
+    with the full reason; a run whose cluster has no live worker for ``no_worker`` seconds records what remains as
+    failed. It never hangs.
     """
     if scheduler == "synchronous":
         for task in tasks:
             yield task, evaluate_chunk(model, task.index, task.inputs)
         return
     import dask
-    from dask.distributed import Client, LocalCluster, wait
+    from dask.distributed import Client, LocalCluster
 
+    patience = patience or Patience.from_environment()
     t_start = time.perf_counter()
     n_workers = workers or os.cpu_count() or 1
     cluster = None
+    settings: dict[str, Any] = {"distributed.comm.timeouts.connect": f"{patience.connect}s"}
     if scheduler == "local":
-        # worker-saturation 1.0: a worker holds only the task it runs, so a dying worker is blamed for that
-        # task alone; death_timeout: workers of a killed run process close themselves instead of lingering.
-        # No MALLOC_TRIM_THRESHOLD_ for the workers: setting any glibc malloc threshold disables the dynamic
-        # mmap threshold, so every large temporary array of the chain was mmapped and page-faulted afresh
-        # (2.3 times slower evaluation, measured).
+        # worker-saturation 1.0: a worker holds only the task it runs, so a dying worker is blamed for that task
+        # alone; allowed-failures 1: a chunk is split after two deaths, a sample recorded failed after two;
+        # lost-worker-timeout 1 h: the LocalCluster would otherwise close for good a nanny whose worker is
+        # restarting when its check comes (15 s after a death), and run out of workers. Set for the whole run:
+        # it is read when a worker dies. No MALLOC_TRIM_THRESHOLD_ for the workers: setting any glibc malloc
+        # threshold disables the dynamic mmap threshold, so every large temporary array of the chain was mmapped
+        # and page-faulted afresh (2.3 times slower evaluation, measured). The workers' statistical profiler
+        # samples every thread's stack every 10 ms: not needed here.
         environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
                    if k != "MALLOC_TRIM_THRESHOLD_"}
-        # The workers' statistical profiler samples every thread's stack every 10 ms: not needed here.
-        with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
-                              "distributed.nanny.pre-spawn-environ": environ,
-                              "distributed.worker.profile.enabled": False}):
+        settings.update({"distributed.scheduler.worker-saturation": 1.0,
+                         "distributed.scheduler.allowed-failures": 1,
+                         "distributed.deploy.lost-worker-timeout": "1h",
+                         "distributed.nanny.pre-spawn-environ": environ,
+                         "distributed.worker.profile.enabled": False})
+    with dask.config.set(settings):
+        if scheduler == "local":
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                    dashboard_address=":0",  # any free port: never collides with another cluster
                                    silence_logs=logging.ERROR, memory_limit=0, death_timeout=15)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler, timeout="30s")
-    try:
-        try:
-            client.run(_warm, model)
-        except Exception:  # noqa: BLE001 - warm-up is an optimisation; the tasks report real errors
-            pass
-        if timings is not None:  # cluster start and warm-up: not part of the evaluation phase
-            timings["cluster_start"] = time.perf_counter() - t_start
-        tag = f"{os.getpid()}-{time.monotonic_ns()}"
-        futures: dict[Any, tuple[Task, int | None]] = {}  # future -> (task, sample position or None)
-        for task in tasks:
-            fut = client.submit(evaluate_chunk, model, task.index, task.inputs, pure=False,
-                                key=f"gearuq-chunk-{task.chunk}-{tag}")
-            futures[fut] = (task, None)
-        singles: dict[int, dict[int, ChunkResult]] = {}  # chunk -> position -> result of a lone retry
-        pending = set(futures)
-        no_workers_since: float | None = None
-        patience = float(os.environ.get("GEARUQ_NO_WORKER_TIMEOUT", "300"))
-        while pending:
+            client = Client(cluster, timeout=f"{patience.connect}s", set_as_default=False)
+        else:
             try:
-                done, pending = wait(pending, timeout=2.0, return_when="FIRST_COMPLETED")
-            except TimeoutError:  # distributed raises instead of returning nothing done
-                done = set()
-            for fut in done:
-                task, pos = futures.pop(fut)
-                try:
-                    result = fut.result()
-                except Exception as err:  # noqa: BLE001 - worker lost or task error: record, never hang
-                    result = _lost(task if pos is None else _one(task, pos),
-                                   f"lost on the cluster: {type(err).__name__}: {err}")
-                    if pos is None and len(task.index) > 1:
-                        singles[task.chunk] = {}
-                        for i in range(len(task.index)):
-                            one = _one(task, i)
-                            sub = client.submit(evaluate_chunk, model, one.index, one.inputs, pure=False,
-                                                key=f"gearuq-chunk-{task.chunk}-{i}-{tag}")
-                            futures[sub] = (task, i)
-                            pending.add(sub)
-                        fut.release()
-                        continue
-                fut.release()
-                if pos is None:
-                    yield task, result
-                    continue
-                singles[task.chunk][pos] = result
-                if len(singles[task.chunk]) == len(task.index):
-                    yield task, _assemble(task, singles.pop(task.chunk))
-            if done or not pending:
-                no_workers_since = None
-                continue
-            # nothing finished: a cluster with no workers left would wait forever
-            if client.scheduler_info().get("workers"):
-                no_workers_since = None
-            elif no_workers_since is None:
-                no_workers_since = time.monotonic()
-            elif time.monotonic() - no_workers_since > patience:
-                reason = f"no Dask worker for {patience:.0f} s; the cluster lost every worker"
-                for fut in list(pending):
-                    fut.cancel()
-                    task, pos = futures.pop(fut)
-                    if pos is None:
-                        yield task, _lost(task, reason)
-                    else:
-                        singles[task.chunk][pos] = _lost(_one(task, pos), reason)
-                by_chunk = {t.chunk: t for t in tasks}
-                for chunk, parts in list(singles.items()):
-                    task = by_chunk[chunk]
-                    for i in range(len(task.index)):
-                        parts.setdefault(i, _lost(_one(task, i), reason))
-                    yield task, _assemble(task, singles.pop(chunk))
-                pending = set()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+                client = Client(scheduler, timeout=f"{patience.connect}s", set_as_default=False)
+            except BaseException as err:  # noqa: BLE001 - the scheduler went away since it was checked
+                if isinstance(err, KeyboardInterrupt):
+                    raise
+                raise SchedulerError(f"scheduler {scheduler!r}: cannot connect ({type(err).__name__}: {err})"
+                                     ) from None
+        try:
+            try:
+                client.sync(client._run, _warm, model, on_error="ignore", callback_timeout=patience.warm)
+            except Exception:  # noqa: BLE001, S110 - warm-up is an optimisation; the tasks report real errors
+                pass
+            if timings is not None:  # cluster start and warm-up: not part of the evaluation phase
+                timings["cluster_start"] = time.perf_counter() - t_start
+            loop = _Loop(client, model, tasks, patience, cluster, n_workers if cluster is not None else 0)
+            yield from loop.run()
+        finally:
+            _close(client, cluster, patience)
+
+
+def _close(client: Any, cluster: Any, patience: Patience) -> None:
+    """Close the client and the local cluster, each within a bound (workers of a dead run close themselves)."""
+    for thing in (client, cluster):
+        if thing is None:
+            continue
+        try:
+            thing.close(timeout=2 * patience.connect)
+        except Exception:  # noqa: BLE001, S110 - best effort: the process is about to move on
+            pass
 
 
 def _one(task: Task, i: int) -> Task:
