@@ -4,27 +4,43 @@ Layout (``docs/archive-format.md``): every sampled input and every output as a
 variable with ``units`` and ``long_name``; ``status`` (CF flags pending / ok /
 failed / invalid), ``error``, ``wall_time`` and ``worker`` per sample; the
 design's unit-cube coordinates and Saltelli blocks; ``chunk_hash`` per chunk;
-the sensitivity results over ``output`` and ``factor`` dimensions; provenance
-in the global attributes (study text and hash, seeds, preset and fixed
-parameters, versions, platform, times).
+the analysis (the sensitivity results over ``output`` and ``factor``
+dimensions); provenance in the global attributes (study text and hash, seeds,
+preset and fixed parameters, versions, platform, times). :data:`RESERVED_NAMES`
+lists every name the layout uses: a study's inputs, outputs and groups may not
+take one.
 
-Crash safety: the template is written under a temporary name and renamed into
-place only when complete. Afterwards only chunk-aligned region writes happen,
-all from one writer (the ``run`` process), one zarr chunk per sample chunk, so
-no two writes touch the same zarr chunk; zarr writes each chunk file atomically.
-A chunk is committed by writing its status last: a crash before that leaves the
-chunk pending, and it is evaluated again on resume.
+Crash safety, at every instant:
+
+* the template is written as ``NAME.zarr.partial`` (an exact name: no other
+  study's file can be it) and renamed into place when complete;
+* afterwards only chunk-aligned region writes happen, all from one writer (the
+  ``run`` process), one zarr chunk per sample chunk; zarr writes each chunk file
+  and each metadata document atomically (a temporary file, then a rename). A
+  chunk is committed by writing its status last: a crash before that leaves the
+  chunk pending, and it is evaluated again on resume;
+* the global attributes are only ever replaced whole, by one put that holds the
+  whole state (:meth:`Archive.put_attrs`): never absent, never partial;
+* the analysis is written beside the archive's variables, moved in by renames,
+  and committed by one attribute put (:meth:`Archive.replace_analysis`);
+* growth (``--extend``) sets a marker first, resizes, and clears the marker in
+  the same put that records the new size, so a cut-off growth is completed by
+  the next run, to the size that was asked for.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import json
 import os
 import platform
+import re
 import shutil
 import sys
-from collections.abc import Mapping
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -33,35 +49,90 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import checkpoints
-from .errors import ArchiveError
+from .errors import ArchiveCorrupt, ArchiveError
 from .models import Model
 from .sampling import Design, bootstrap_seed, design_seed
 from .schema import Study
-from .status import FLAG_MEANINGS, FLAG_VALUES
+from .sensitivity import ANALYSIS_DIMS, ANALYSIS_VARIABLES
+from .status import FLAG_MEANINGS, FLAG_VALUES, Status
 
 if TYPE_CHECKING:
     import xarray as xr
     import zarr
 
 __all__ = ["Archive", "open_archive", "archive_path", "versions", "chunk_digest", "FORMAT_VERSION",
-           "HASHED_PER_SAMPLE"]
+           "HASHED_PER_SAMPLE", "RESERVED", "RESERVED_NAMES", "RECORDS", "DESIGN_VARIABLES", "TEXT_VARIABLES",
+           "layout_order", "STUDY_NAME_RE", "study_attributes", "final_samples"]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 STATE_KEY = "gearuq_state"
 HASHED_PER_SAMPLE = ("status", "error")
+#: The per-sample records of every archive, in layout order.
+RECORDS = ("status", "error", "wall_time", "worker")
+#: The design as stored, per sample.
+DESIGN_VARIABLES = ("design_unit", "design_block", "design_role")
+#: The coordinates every archive has.
+CORE_COORDS = ("sample", "chunk", "input", "hashed")
+#: Text data variables: stored as zarr variable-length bytes holding UTF-8 (attribute ``_Encoding``), which plain
+#: xarray loads as Python strings of any length (object dtype), so that whole-dataset operations work on them.
+TEXT_VARIABLES = ("design_role", "error", "worker", "chunk_hash")
+#: Folders inside an archive that only the writer uses, while it replaces the analysis.
+STAGING, TRASH = ".gearuq-staging", ".gearuq-trash"
+#: zarr's temporary file of a metadata or chunk put (``zarr.<uuid4 hex>.partial``), left by a kill mid-put.
+_ZARR_PARTIAL = re.compile(r".+\.[0-9a-f]{32}\.partial")
+#: A study name as [study] name allows it (the same rule as the schema's; re-checked when an archive is read,
+#: because export and report name files after it).
+STUDY_NAME_RE = re.compile(r"(?!.*\.\.)[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+
+#: Global attributes of the analysis commit (also the marker of an interrupted one).
+ANALYSIS_STATE = "analysis_state"
+ANALYSIS_STORED = "analysis_variables"
+
+COORD_ATTRS = {
+    "sample": ("", "index of the evaluation in the design"),
+    "chunk": ("", "index of the archive chunk (chunk_size samples)"),
+    "input": ("", "sampled input (design dimension)"),
+    "hashed": ("", "variable covered by chunk_hash"),
+    "time": ("s", "simulation time of the recorded window (after the transient)"),
+    "frequency": ("Hz", "frequency of the one-sided spectrum (resolution 1 / record length)"),
+    "position": ("m", "line-of-action coordinate of the contact point, from the pinion base tangent point"),
+    "phase": ("1", "mesh phase over one mesh cycle (0: a new tooth pair enters)"),
+    "vmd_time": ("s", "time of the signal given to VMD (resampled to vmd_sample_rate)"),
+    "mode": ("", "VMD mode, ascending centre frequency (1 = IMF1)"),
+    "harmonic": ("", "mesh harmonic k of k f_m"),
+    "sideband": ("", "sideband offset around the mesh harmonic"),
+}
+
+#: Every name the archive's layout uses for a variable, coordinate or dimension (and the writer's own folders),
+#: with its use there: the one list that a study's input, output and group names are checked against
+#: (``schema.checks``), case-insensitively (the variables are folders, and file systems may ignore case).
+RESERVED: dict[str, str] = {
+    **{name: "a coordinate of every archive" for name in CORE_COORDS},
+    **{name: "a variable of the archive's design" for name in DESIGN_VARIABLES},
+    **{name: "a per-sample record of every archive" for name in RECORDS},
+    "chunk_hash": "the per-chunk hashes of every archive",
+    **{name: "a dimension of the gear chain's outputs" for name in COORD_ATTRS if name not in CORE_COORDS},
+    **{name: "a variable of the archive's analysis" for name in ANALYSIS_VARIABLES},
+    **{name: "a dimension of the archive's analysis" for name in ANALYSIS_DIMS},
+    STAGING: "a folder the archive's writer uses", TRASH: "a folder the archive's writer uses",
+}
+RESERVED_NAMES: tuple[str, ...] = tuple(RESERVED)
 
 
 def open_archive(path: str | Path) -> xr.Dataset:
     """The archive at ``path`` (``OUT/NAME.zarr``) as a lazy, read-only xarray Dataset.
 
-    The same as ``xarray.open_zarr(path, consolidated=False)``, after checking that ``path`` is a gearuq archive
-    (:class:`~gearuq.study.errors.ArchiveError` otherwise). ``docs/archive-format.md`` describes what it holds.
+    The same as ``xarray.open_zarr(path, consolidated=False)`` (in the documented order of the variables), after
+    checking that ``path`` is a gearuq archive (:class:`~gearuq.study.errors.ArchiveError` otherwise).
+    ``docs/archive-format.md`` describes what it holds.
     """
     return Archive.open(path).dataset()
 
 
 def archive_path(study: Study, out_dir: str | Path) -> Path:
     """``OUT_DIR/NAME.zarr``; the name is validated (no separators, no '..') and must stay inside OUT_DIR."""
+    if not STUDY_NAME_RE.fullmatch(study.name):
+        raise ArchiveError(f"study name {study.name!r} cannot be used as an archive name")
     out = Path(out_dir).resolve()
     path = (out / f"{study.name}.zarr").resolve()
     if path.parent != out:
@@ -93,15 +164,86 @@ def now() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
-def chunk_digest(values: NDArray[Any]) -> str:
-    """sha256 of one variable's values in a chunk (little-endian bytes; strings joined; NaN-stable)."""
+def final_samples(status: NDArray[Any]) -> NDArray[np.bool_]:
+    """The samples of a chunk whose status is final (ok or invalid): what its hashes cover."""
+    codes = np.asarray(status)
+    return (codes == Status.OK) | (codes == Status.INVALID)
+
+
+def chunk_digest(values: NDArray[Any], keep: NDArray[np.bool_] | None = None) -> str:
+    """sha256 of one variable's values in a chunk: of the samples ``keep`` (their positions in the chunk, then
+    their values), or of all; numbers as little-endian bytes, strings joined by U+001F; NaN-stable."""
     a = np.asarray(values)
+    if keep is not None:
+        keep = np.asarray(keep, dtype=bool)
+        a = a[keep]
     h = hashlib.sha256(f"{a.shape}".encode())
+    if keep is not None:
+        h.update(np.flatnonzero(keep).astype("<i8").tobytes())
     if a.dtype.kind in "fiub":
         h.update(np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<")).tobytes())
     else:
         h.update("\x1f".join(str(x) for x in a.ravel()).encode())
     return h.hexdigest()
+
+
+def layout_order(names: Iterable[str], attrs: Mapping[str, Any]) -> list[str]:
+    """``names`` (data variables) in the documented order: the inputs (study order), the design, the outputs
+    (storage order), the per-sample records, ``chunk_hash``, the analysis variables, then any other by name."""
+    names = list(names)
+    rank: dict[str, int] = {}
+    groups: list[Iterable[Any]] = [_list(attrs.get("inputs")), DESIGN_VARIABLES, _list(attrs.get("outputs")), RECORDS,
+                                   ("chunk_hash",), ANALYSIS_VARIABLES]
+    for group in groups:
+        for name in group:
+            rank.setdefault(str(name), len(rank))
+    return sorted(names, key=lambda n: (rank.get(n, len(rank)), n))
+
+
+def _coord_order(names: Iterable[str]) -> list[str]:
+    rank = {n: i for i, n in enumerate(tuple(COORD_ATTRS) + ANALYSIS_DIMS)}
+    return sorted(names, key=lambda n: (rank.get(n, len(rank)), n))
+
+
+def _list(value: Any) -> list[Any]:
+    return value if isinstance(value, list) else []
+
+
+@contextmanager
+def _quiet_dtypes() -> Iterator[None]:
+    """zarr warns that variable-length bytes have no Zarr v3 specification yet each time such an array's metadata
+    is written; the layout chooses them knowingly (docs/archive-format.md), so the writer silences that warning."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r"The data type .* does not have a Zarr V3 specification")
+        yield
+
+
+def _encode_text(values: Any) -> NDArray[np.object_]:
+    a = np.asarray(values, dtype=object)
+    return np.array([x if isinstance(x, bytes) else str(x).encode("utf-8") for x in a.ravel()],
+                    dtype=object).reshape(a.shape)
+
+
+def _decode_text(values: NDArray[Any]) -> NDArray[np.object_]:
+    a = np.asarray(values, dtype=object)
+    return np.array([x.decode("utf-8", errors="replace") if isinstance(x, bytes) else str(x) for x in a.ravel()],
+                    dtype=object).reshape(a.shape)
+
+
+def _read_root(path: Path) -> dict[str, Any]:
+    """The global attributes in ``path/zarr.json``; :class:`ArchiveCorrupt` when the document is damaged."""
+    meta = path / "zarr.json"
+    try:
+        doc = json.loads(meta.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ArchiveCorrupt(f"{meta}: the root metadata is damaged ({type(err).__name__}: {err}); "
+                             f"`python -m gearuq verify {path}` lists what else is") from None
+    if not isinstance(doc, dict) or doc.get("node_type") != "group" or doc.get("zarr_format") != 3:
+        raise ArchiveError(f"{path} is not a gearuq archive ({meta} is not the metadata of a Zarr v3 group)")
+    attrs = doc.get("attributes", {})
+    if not isinstance(attrs, dict):
+        raise ArchiveCorrupt(f"{meta}: the global attributes are a {type(attrs).__name__}, not a mapping")
+    return attrs
 
 
 @dataclass
@@ -115,15 +257,20 @@ class Archive:
 
     # -- creation ----------------------------------------------------------------------------------------------
     @classmethod
-    def create(cls, path: Path, study: Study, design: Design, model: Model, *, command: str = "") -> Archive:
-        """Write the template (design, pending statuses, provenance) atomically at ``path``."""
+    def create(cls, path: Path, study: Study, design: Design, model: Model, *, command: str = "",
+               attrs: Mapping[str, Any] | None = None) -> Archive:
+        """Write the template (design, pending statuses, provenance, ``attrs``) atomically at ``path``.
+
+        The caller holds the writer lock, so a template left by a writer that died is removed by its exact name.
+        """
         import dask.array as da
         import xarray as xr
+        import zarr
 
         path = Path(path)
-        for stale in path.parent.glob(path.name + ".tmp-*"):  # a template whose writer died: never complete
-            shutil.rmtree(stale, ignore_errors=True)
-        tmp = path.with_name(path.name + f".tmp-{os.getpid()}")
+        tmp = path.with_name(path.name + ".partial")
+        if tmp.exists():
+            shutil.rmtree(tmp)
         n = len(design)
         chunk = study.execution.chunk_size
         n_chunks = -(-n // chunk)
@@ -134,17 +281,15 @@ class Archive:
         coords["input"] = np.array(varying, dtype=object)
         described = model.parameters(tuple(i.name for i in study.inputs))
         for spec in study.inputs:
-            attrs = {"units": described[spec.name].units, "long_name": described[spec.name].long_name,
-                     "distribution": spec.distribution.describe() if spec.distribution else "grid values",
-                     "group": spec.group or ""}
-            data[spec.name] = (("sample",), design.values[spec.name], attrs)
+            attrs_in = {"units": described[spec.name].units, "long_name": described[spec.name].long_name,
+                        "distribution": spec.distribution.describe() if spec.distribution else "grid values",
+                        "group": spec.group or ""}
+            data[spec.name] = (("sample",), design.values[spec.name], attrs_in)
         data["design_unit"] = (("sample", "input"), design.unit,
                                {"long_name": "unit-cube coordinates of the design (before the inverse CDFs)",
                                 "units": "1"})
         data["design_block"] = (("sample",), design.block.astype(np.int64),
                                 {"long_name": "Saltelli block (sobol) or trajectory (morris) of the sample"})
-        data["design_role"] = (("sample",), design.role.astype(object),
-                               {"long_name": "role of the sample in its Saltelli block (A, B, AB<k>, BA<k>)"})
         outputs = model.outputs()
         coords.update(model.output_coords())
         for name, out in outputs.items():
@@ -155,17 +300,10 @@ class Archive:
         data["status"] = (("sample",), np.zeros(n, dtype=np.int8),
                           {"long_name": "evaluation status", "flag_values": FLAG_VALUES,
                            "flag_meanings": FLAG_MEANINGS})
-        data["error"] = (("sample",), np.full(n, "", dtype=object),
-                         {"long_name": "why the sample failed or is invalid ('' when ok)"})
         data["wall_time"] = (("sample",), da.full(n, np.nan, chunks=chunk),
                              {"long_name": "evaluation wall time per sample (chunk time / samples)", "units": "s"})
-        data["worker"] = (("sample",), np.full(n, "", dtype=object),
-                          {"long_name": "host:pid of the process that evaluated the sample"})
         hashed = sorted(set([i.name for i in study.inputs] + list(outputs) + list(HASHED_PER_SAMPLE)))
         coords["hashed"] = np.array(hashed, dtype=object)
-        data["chunk_hash"] = (("chunk", "hashed"), np.full((n_chunks, len(hashed)), "", dtype=object),
-                              {"long_name": "sha256 of each variable's values in the chunk, written with the chunk "
-                                            "('' while the chunk is pending)"})
         ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()}, coords=coords)
         for dim, (units, long_name) in COORD_ATTRS.items():
             if dim in ds.coords:
@@ -173,43 +311,79 @@ class Archive:
         for var in ds.variables.values():
             if "sample" in var.dims and not hasattr(var.data, "chunks"):
                 var.encoding["chunks"] = tuple(chunk if d == "sample" else var.sizes[d] for d in var.dims)
-        ds["chunk_hash"].encoding["chunks"] = (1, len(hashed))
         ds.attrs.update(_provenance(study, model, n, command))
+        ds.attrs.update(dict(attrs or {}))
         ds.attrs[STATE_KEY] = "template"
         ds.to_zarr(tmp, mode="w-", compute=False, consolidated=False, zarr_format=3)
+        # the text variables, written with zarr: xarray would store them as zarr strings, which plain xarray
+        # loads as numpy's StringDType (no missing value: `ds.where` then fails)
+        g = zarr.open_group(zarr.storage.LocalStore(tmp), mode="r+", zarr_format=3, use_consolidated=False)
+        text = {"design_role": ((n,), (chunk,), ("sample",), "role of the sample in its Saltelli block (A, B, "
+                                                             "AB<k>, BA<k>)"),
+                "error": ((n,), (chunk,), ("sample",), "why the sample failed or is invalid ('' when ok)"),
+                "worker": ((n,), (chunk,), ("sample",), "host:pid of the process that evaluated the sample"),
+                "chunk_hash": ((n_chunks, len(hashed)), (1, len(hashed)), ("chunk", "hashed"),
+                               "sha256 of each variable's values in the chunk, written with the chunk ('' while the "
+                               "chunk is pending)")}
+        with _quiet_dtypes():
+            for name, (shape, chunks, dims, long_name) in text.items():
+                g.create_array(name, shape=shape, chunks=chunks, dtype="variable_length_bytes", fill_value=b"",
+                               dimension_names=dims, attributes={"long_name": long_name, "_Encoding": "utf-8"})
+        role = g["design_role"]
+        assert isinstance(role, zarr.Array)
+        role[...] = _encode_text(design.role)
         arch = cls(tmp, read_only=False)
-        arch.set_attrs({STATE_KEY: "ready"})
+        arch.put_attrs({STATE_KEY: "ready"})
         checkpoints.reached("template", path)
         os.replace(tmp, path)
         return cls(path, read_only=False)
 
     @classmethod
     def open(cls, path: str | Path, *, read_only: bool = True) -> Archive:
+        """Open the archive at ``path``: :class:`ArchiveError` when it is not one, :class:`ArchiveCorrupt` when its
+        root metadata is damaged. A writer removes what a killed writer left behind (zarr's temporary files)."""
         path = Path(path)
         if not (path / "zarr.json").is_file():
-            raise ArchiveError(f"{path} is not a gearuq archive (no zarr.json)")
-        arch = cls(path, read_only=read_only)
-        if arch.attrs.get(STATE_KEY) is None:
+            what = "a file" if path.is_file() else ("a folder without zarr.json" if path.is_dir() else "missing")
+            raise ArchiveError(f"{path} is not a gearuq archive ({what})")
+        attrs = _read_root(path)
+        if attrs.get(STATE_KEY) is None:
             raise ArchiveError(f"{path} is not a gearuq archive (no {STATE_KEY} attribute)")
+        arch = cls(path, read_only=read_only)
+        if not read_only:
+            arch._remove_partials()
         return arch
+
+    def _remove_partials(self) -> None:
+        for folder, _dirs, files in os.walk(self.path):
+            for name in files:
+                if _ZARR_PARTIAL.fullmatch(name):
+                    os.unlink(os.path.join(folder, name))
 
     # -- access -------------------------------------------------------------------------------------------------
     def _group(self) -> zarr.Group:
         if "group" not in self._cache:
-            import zarr
-
-            store = zarr.storage.LocalStore(self.path, read_only=self.read_only)
-            self._cache["group"] = zarr.open_group(store, mode="r" if self.read_only else "r+", zarr_format=3)
+            self._cache["group"] = self._open_group()
         return self._cache["group"]
+
+    def _open_group(self) -> zarr.Group:
+        import zarr
+
+        store = zarr.storage.LocalStore(self.path, read_only=self.read_only)
+        return zarr.open_group(store, mode="r" if self.read_only else "r+", zarr_format=3, use_consolidated=False)
 
     def _array(self, name: str) -> zarr.Array:
         arrays = self._cache.setdefault("arrays", {})
         if name not in arrays:
             import zarr
 
-            arr = self._group()[name]
+            try:
+                arr = self._group()[name]
+            except KeyError:
+                raise ArchiveCorrupt(f"{self.path}: the variable {name!r} is missing; `python -m gearuq verify "
+                                     f"{self.path}` lists what else is") from None
             if not isinstance(arr, zarr.Array):
-                raise ArchiveError(f"{self.path}: {name!r} is a group, not an array")
+                raise ArchiveCorrupt(f"{self.path}: {name!r} is a group, not an array")
             arrays[name] = arr
         return arrays[name]
 
@@ -217,26 +391,49 @@ class Archive:
         """Drop the opened handles (after variables were added, removed or resized)."""
         self._cache.clear()
 
-    @property
-    def attrs(self) -> dict[str, Any]:
-        return dict(self._group().attrs)
-
-    def set_attrs(self, values: Mapping[str, Any]) -> None:
+    def _writable(self) -> None:
         if self.read_only:
             raise ArchiveError(f"{self.path} is open read-only")
-        self._group().attrs.update(dict(values))
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """The global attributes, as on disk now."""
+        return _read_root(self.path)
+
+    def put_attrs(self, changes: Mapping[str, Any], remove: Iterable[str] = ()) -> None:
+        """Change global attributes atomically: the attributes on disk are read, changed and written back whole,
+        as one replacement of the root ``zarr.json`` (never a partial or empty state on disk)."""
+        self._writable()
+        g = self._open_group()
+        new = {**g.attrs.asdict(), **dict(changes)}
+        for key in remove:
+            new.pop(key, None)
+        g.attrs.put(new)
+        self._forget()
+
+    def set_attrs(self, values: Mapping[str, Any]) -> None:
+        """Set global attributes (atomically: :meth:`put_attrs`)."""
+        self.put_attrs(values)
 
     def dataset(self) -> xr.Dataset:
-        """The archive as a lazy xarray Dataset (read-only store)."""
+        """The archive as a lazy xarray Dataset (read-only store), variables in the documented order."""
         import xarray as xr
         import zarr
 
         store = zarr.storage.LocalStore(self.path, read_only=True)
-        return xr.open_zarr(store, consolidated=False, zarr_format=3)
+        ds = xr.open_zarr(store, consolidated=False, zarr_format=3)
+        out = xr.Dataset({k: ds[k].variable for k in layout_order(ds.data_vars, ds.attrs)},
+                         coords={k: ds.coords[k].variable for k in _coord_order(ds.coords)}, attrs=ds.attrs)
+        out.encoding = dict(ds.encoding)
+        return out
 
     def read(self, name: str, sl: slice | None = None) -> NDArray[Any]:
+        """The values of variable ``name`` (of samples or chunks ``sl``); text as Python strings."""
         arr = self._array(name)
-        return np.asarray(arr[sl] if sl is not None else arr[...])
+        values = np.asarray(arr[sl] if sl is not None else arr[...])
+        if values.dtype.kind in "OST":
+            return _decode_text(values)
+        return values
 
     def names(self) -> list[str]:
         return [k for k, _ in self._group().arrays()]
@@ -256,8 +453,7 @@ class Archive:
         return self._names("inputs")
 
     def _names(self, key: str) -> list[str]:
-        value = self._group().attrs.get(key, [])
-        return [str(x) for x in value] if isinstance(value, list) else []
+        return [str(x) for x in _list(self.attrs.get(key))]
 
     def shape(self, name: str) -> tuple[int, ...]:
         return tuple(self._array(name).shape)
@@ -266,79 +462,157 @@ class Archive:
         """The dimension names of a stored variable (``('sample', ...)`` for a per-sample one)."""
         return _dims(self._array(name))
 
+    def layout_names(self) -> set[str]:
+        """The variables and coordinates of the sample layout (everything but the analysis)."""
+        attrs = self.attrs
+        names = set(CORE_COORDS + DESIGN_VARIABLES + RECORDS) | {"chunk_hash"}
+        names |= {str(x) for x in _list(attrs.get("inputs")) + _list(attrs.get("outputs"))}
+        for name in list(names):
+            if name in self._group():
+                names |= set(self.dims(name))
+        return names
+
     # -- writing ------------------------------------------------------------------------------------------------
     def write_chunk(self, chunk: int, values: Mapping[str, NDArray[Any]]) -> None:
-        """Write one chunk's outputs and per-sample records, then its hash, then its status (the commit)."""
-        if self.read_only:
-            raise ArchiveError(f"{self.path} is open read-only")
+        """Write one chunk's outputs and per-sample records, then its hashes, then its statuses (the commit).
+
+        The hashes cover the samples whose new status is final (ok or invalid): a failed or pending sample is not
+        evidence (it is evaluated again). At every instant the samples final by their stored status match the
+        stored hashes, except between the hash write and the status write, when the hashes cover the samples that
+        are about to become final (``verify`` recognises that state)."""
+        self._writable()
         size = self.chunk_size
         sl = slice(chunk * size, min((chunk + 1) * size, self.n_samples))
         names = [k for k in values if k != "status"]
         if "hashed" not in self._cache:
             self._cache["hashed"] = [str(x) for x in self.read("hashed")]
-        digests = [chunk_digest(values[name] if name in values else self.read(name, sl))
+        keep = final_samples(values["status"])
+        digests = [chunk_digest(values[name] if name in values else self.read(name, sl), keep)
                    for name in self._cache["hashed"]]
         checkpoints.reached("chunk_write", self.path)
         for j, name in enumerate(names):
-            self._array(name)[sl] = values[name]
+            self._array(name)[sl] = _encode_text(values[name]) if name in TEXT_VARIABLES else values[name]
             if j == len(names) // 2:
                 checkpoints.reached("mid_write", self.path)
-        self._array("chunk_hash")[chunk:chunk + 1] = np.array([digests], dtype=object)
+        self._array("chunk_hash")[chunk:chunk + 1] = _encode_text([digests])
         checkpoints.reached("before_status", self.path)
         self._array("status")[sl] = values["status"]
         checkpoints.reached("after_chunk", self.path)
 
-    def write_dataset(self, ds: xr.Dataset, *, drop: tuple[str, ...] = ()) -> None:
-        """Add or replace non-sample variables (the analysis) with xarray."""
-        import zarr
+    def replace_analysis(self, analysis: xr.Dataset, attrs: Mapping[str, Any]) -> None:
+        """Replace the whole analysis by ``analysis`` and set the global attributes ``attrs``, in one commit.
 
-        if self.read_only:
-            raise ArchiveError(f"{self.path} is open read-only")
-        g = self._group()
-        for name in [str(v) for v in ds.data_vars] + list(drop):
-            if name in g:
-                del g[name]
-        for dim in (str(d) for d in ds.dims):
-            if dim in g and dim not in ("sample", "chunk", "input"):
-                del g[dim]
-        self._forget()
-        g = self._group()
-        kept = dict(g.attrs)  # xarray's append mode rewrites the group attributes: keep the provenance
-        store = zarr.storage.LocalStore(self.path)
-        ds.to_zarr(store, mode="a", consolidated=False, zarr_format=3)
-        self._forget()
-        g = self._group()
-        lost = {k: v for k, v in kept.items() if g.attrs.get(k) != v}
-        if lost:
-            g.attrs.update(lost)
+        Every variable and coordinate outside the sample layout is the analysis: the previous analysis is
+        removed, ``analysis`` written (its coordinates that belong to the layout, such as ``input``, must equal the
+        archive's and are kept). The new variables are written beside the archive's (``NAME.zarr/.gearuq-staging``),
+        moved in by renames, and committed by one attribute put that records them (``analysis_state`` becomes
+        ``complete``); until that put the attributes say ``writing``, and the next run writes the analysis again.
+        """
+        self._commit(analysis, remove=None, attrs=attrs)
+
+    def write_dataset(self, ds: xr.Dataset, *, drop: tuple[str, ...] = ()) -> None:
+        """Add or replace analysis variables (and remove ``drop``), atomically as :meth:`replace_analysis`."""
+        self._commit(ds, remove=tuple(drop), attrs={})
 
     def delete_variables(self, names: list[str]) -> None:
-        g = self._group()
-        for name in names:
-            if name in g:
-                del g[name]
+        """Remove analysis variables, atomically as :meth:`replace_analysis`."""
+        self._commit(None, remove=tuple(names), attrs={})
+
+    def _commit(self, new: xr.Dataset | None, remove: tuple[str, ...] | None, attrs: Mapping[str, Any]) -> None:
+        """Stage ``new``, move out ``remove`` (None: the whole current analysis) and whatever ``new`` replaces, move
+        in the staged variables, and commit with one attribute put."""
+        import zarr
+
+        self._writable()
+        root = self.path
+        self.clean_staging()
+        layout = self.layout_names()
+        present = set(self.names())
+        current = present - layout  # everything outside the sample layout is the analysis
+        if remove is None:
+            leaving = current
+        else:
+            leaving = set(remove) & present
+            if leaving & layout:
+                raise ValueError(f"{root}: {sorted(leaving & layout)} belong to the sample layout, not the analysis")
+        staged: list[str] = []
+        self.put_attrs({ANALYSIS_STATE: "writing"})
+        if new is not None and new.variables:
+            ds = self._storable(new, layout)
+            with _quiet_dtypes():
+                ds.to_zarr(root / STAGING, mode="w", consolidated=False, zarr_format=3)
+            staged = sorted(p.name for p in (root / STAGING).iterdir() if (p / "zarr.json").is_file())
+        checkpoints.reached("analysis_staged", root)
+        zarr.open_group(zarr.storage.LocalStore(root / TRASH), mode="w", zarr_format=3)
+        for name in sorted(leaving | (set(staged) & present)):
+            os.rename(root / name, root / TRASH / name)
+            checkpoints.reached("analysis_swap", root)
+        for name in staged:
+            os.rename(root / STAGING / name, root / name)
+            checkpoints.reached("analysis_swap", root)
+        kept = (current - leaving - set(staged)) if remove is not None else set()
+        self.put_attrs({**dict(attrs), ANALYSIS_STATE: "complete", ANALYSIS_STORED: sorted(kept | set(staged))})
+        checkpoints.reached("analysis_committed", root)
+        self.clean_staging()
         self._forget()
+
+    def _storable(self, new: xr.Dataset, layout: set[str]) -> xr.Dataset:
+        """``new`` as the archive stores it: no attributes at the root (the commit sets them), layout coordinates
+        dropped after checking that they equal the archive's, text data variables as UTF-8 variable-length bytes."""
+        ds = new.copy()
+        ds.attrs = {}
+        for name in [str(v) for v in ds.variables if str(v) in layout]:
+            if name in ds.data_vars:
+                raise ValueError(f"analysis variable {name!r} would replace a variable of the sample layout")
+            mine = self.read(name) if name in self.names() else None
+            theirs = np.asarray(ds[name].values)
+            if mine is None or mine.shape != theirs.shape or [str(x) for x in mine] != [str(x) for x in theirs]:
+                raise ValueError(f"analysis coordinate {name!r} differs from the archive's")
+            ds = ds.drop_vars(name)
+        for name in [str(v) for v in ds.data_vars]:
+            if ds[name].dtype.kind in "OUT":
+                ds[name] = ds[name].copy(data=_encode_text(ds[name].values))
+                ds[name].attrs["_Encoding"] = "utf-8"
+        return ds
+
+    def clean_staging(self) -> None:
+        """Remove what an interrupted analysis commit left inside the archive (its fixed, private folders)."""
+        self._writable()
+        for folder in (STAGING, TRASH):
+            if (self.path / folder).exists():
+                shutil.rmtree(self.path / folder)
 
     # -- growth (run --extend) ----------------------------------------------------------------------------------
     def extend(self, study: Study, design: Design) -> None:
-        """Grow every per-sample variable to ``len(design)`` samples, writing the new inputs (idempotent).
+        """Grow every per-sample variable to ``len(design)`` samples (base N ``study.samples``), writing the new
+        inputs (idempotent: it completes a growth that was cut off).
 
-        An ``extending_to`` marker is set first, so a crash midway is completed on the next run.
+        The marker ``extending_to`` (the N asked for) is set first; the arrays are resized (``status`` last) and the
+        new samples' design written; one attribute put then records the new size and clears the marker.
         """
+        self._writable()
+        attrs = self.attrs
+        n_old, n_new = int(attrs.get("n_samples", self.n_samples)), len(design)
+        target = int(study.samples or 0)
+        if int(attrs.get("extending_to") or 0) != target:
+            self.put_attrs({"extending_to": target})
         self._forget()
         g = self._group()
-        n_old, n_new = self.n_samples, len(design)
-        self.set_attrs({"extending_to": n_new})
         size = self.chunk_size
-        for _, arr in list(g.arrays()):
-            if arr.ndim and "sample" in _dims(arr) and arr.shape[0] != n_new:
-                arr.resize((n_new,) + arr.shape[1:])
-        n_chunks = -(-n_new // size)
-        self._forget()  # the handles opened before the resize know the old shapes
-        table = self._array("chunk_hash")
-        if table.shape[0] != n_chunks:
-            table.resize((n_chunks, table.shape[1]))
-            self._array("chunk").resize((n_chunks,))
+        with _quiet_dtypes():
+            per_sample = [(name, arr) for name, arr in g.arrays() if arr.ndim and _dims(arr)[:1] == ("sample",)]
+            for _name, arr in sorted(per_sample, key=lambda item: item[0] == "status"):
+                if arr.shape[0] != n_new:
+                    arr.resize((n_new,) + arr.shape[1:])
+                    checkpoints.reached("extend_step", self.path)
+            n_chunks = -(-n_new // size)
+            self._forget()  # the handles opened before the resize know the old shapes
+            for name in ("chunk_hash", "chunk"):
+                arr = self._array(name)
+                if arr.shape[0] != n_chunks:
+                    arr.resize((n_chunks,) + arr.shape[1:])
+                    checkpoints.reached("extend_step", self.path)
+        self._forget()
         self._array("chunk")[:] = np.arange(n_chunks)
         self._array("sample")[:] = np.arange(n_new)
         new = slice(n_old, n_new) if n_old < n_new else slice(0, 0)
@@ -346,30 +620,24 @@ class Archive:
             self._array(name)[new] = values[new]
         self._array("design_unit")[new] = design.unit[new]
         self._array("design_block")[new] = design.block[new]
-        self._array("design_role")[new] = design.role[new]
-        attrs = self.attrs
-        history = list(attrs.get("extensions", []))
+        self._array("design_role")[new] = _encode_text(design.role[new])
+        # the chunk that held the old last samples also holds new ones: give those their pending values explicitly
+        edge = slice(n_old, min(n_new, -(-n_old // size) * size))
+        if edge.stop > edge.start:
+            fills = {"status": 0, "error": b"", "worker": b"", "wall_time": np.nan}
+            for name in self.output_names():
+                fills[name] = np.nan
+            for name, fill in fills.items():
+                arr = self._array(name)
+                arr[edge] = np.full((edge.stop - edge.start,) + arr.shape[1:], fill,
+                                    dtype=object if isinstance(fill, bytes) else arr.dtype)
+        checkpoints.reached("extend_step", self.path)
+        history = list(_list(attrs.get("extensions")))
         if not history or history[-1].get("to") != n_new:
-            history.append({"from": int(attrs.get("n_samples", n_old)), "to": n_new, "at": now()})
-        self.set_attrs({"n_samples": n_new, "samples": study.samples, "extensions": history,
-                        "n_evaluations": n_new, "extending_to": 0})
+            history.append({"from": n_old, "to": n_new, "at": now()})
+        self.put_attrs({"n_samples": n_new, "samples": target, "extensions": history, "n_evaluations": n_new,
+                        "extending_to": 0})
         self._forget()
-
-
-COORD_ATTRS = {
-    "sample": ("", "index of the evaluation in the design"),
-    "chunk": ("", "index of the archive chunk (chunk_size samples)"),
-    "input": ("", "sampled input (design dimension)"),
-    "hashed": ("", "variable covered by chunk_hash"),
-    "time": ("s", "simulation time of the recorded window (after the transient)"),
-    "frequency": ("Hz", "frequency of the one-sided spectrum (resolution 1 / record length)"),
-    "position": ("m", "line-of-action coordinate of the contact point, from the pinion base tangent point"),
-    "phase": ("1", "mesh phase over one mesh cycle (0: a new tooth pair enters)"),
-    "vmd_time": ("s", "time of the signal given to VMD (resampled to vmd_sample_rate)"),
-    "mode": ("", "VMD mode, ascending centre frequency (1 = IMF1)"),
-    "harmonic": ("", "mesh harmonic k of k f_m"),
-    "sideband": ("", "sideband offset around the mesh harmonic"),
-}
 
 
 def _dims(arr: zarr.Array) -> tuple[str, ...]:
@@ -378,17 +646,14 @@ def _dims(arr: zarr.Array) -> tuple[str, ...]:
     return tuple(names or ())
 
 
-def _provenance(study: Study, model: Model, n: int, command: str) -> dict[str, Any]:
+def study_attributes(study: Study, model: Model, n: int) -> dict[str, Any]:
+    """The global attributes that follow from the study alone (``verify`` compares them with the stored ones)."""
     about = model.provenance()
     return {
         "title": f"gearuq study {study.name!r}",
         "Conventions": "CF-1.11",
         "gearuq_format": FORMAT_VERSION,
-        "gearuq_version": _gearuq_version(),
         "study_name": study.name,
-        "study_toml": study.text,
-        "study_sha256": study.sha256,
-        "study_path": str(study.path) if study.path else "",
         "study_description": study.description,
         "design": study.design,
         "samples": study.samples if study.samples is not None else 0,
@@ -407,6 +672,16 @@ def _provenance(study: Study, model: Model, n: int, command: str) -> dict[str, A
         "analysed_outputs": list(study.outputs),
         "n_samples": n,
         "n_evaluations": n,
+    }
+
+
+def _provenance(study: Study, model: Model, n: int, command: str) -> dict[str, Any]:
+    return {
+        **study_attributes(study, model, n),
+        "gearuq_version": _gearuq_version(),
+        "study_toml": study.text,
+        "study_sha256": study.sha256,
+        "study_path": str(study.path) if study.path else "",
         "versions": versions(),
         "platform": platform.platform(),
         "machine": platform.machine(),

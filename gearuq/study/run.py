@@ -6,9 +6,11 @@ the archive as an xarray Dataset.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -17,21 +19,22 @@ import numpy as np
 
 from . import checkpoints
 from .archive import Archive, archive_path, now, versions
-from .errors import EXIT_INCOMPLETE, EXIT_OK, ArchiveError
+from .errors import EXIT_INCOMPLETE, EXIT_OK, ArchiveCorrupt, ArchiveError, UsageError
 from .execute import ChunkResult
 from .lock import writer_lock
 from .models import model_for
 from .progress import Progress
 from .sampling import build_design, sample_seeds
-from .schedulers import Task, run_chunks
-from .schema import Study, load_study
-from .sensitivity import ANALYSIS_DIMS, ANALYSIS_VARIABLES, analyse
+from .schedulers import MAX_WORKERS, Patience, Task, check_scheduler, run_chunks
+from .schema import SCHEDULER_WORDS, Study, load_study
+from .sensitivity import analyse
 from .status import Status, status_counts
+from .verify import verify_kept
 
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["run_study", "RunSummary", "analyse_archive", "load_study"]
+__all__ = ["run_study", "execute_study", "RunSummary", "analyse_archive", "load_study", "grow", "check_workers"]
 
 
 @dataclass
@@ -76,6 +79,7 @@ def run_study(
     quiet: bool = False,
     command: str = "",
     stream: TextIO | None = None,
+    resume_or_start: bool = False,
 ) -> xr.Dataset:
     """Run (or resume, or extend) a study and return its archive as an xarray Dataset.
 
@@ -84,73 +88,128 @@ def run_study(
     study : Study or path of a study file
     out : folder of the archive ``OUT/NAME.zarr`` (default ``results``)
     scheduler : 'local', 'synchronous' or a Dask scheduler address (default: the study's)
-    workers : worker processes of the local cluster (default: the study's, else one per core)
-    resume : continue an interrupted run: evaluate only samples that are not yet ok or invalid
-    extend : double the base sample count of a sobol study, reusing every evaluated sample
+    workers : worker processes of the local cluster, 1 to 4096 (default: the study's, else one per core)
+    resume : continue an interrupted run: evaluate only samples that are not yet ok or invalid (the archive must
+        exist; the hashes of what it keeps are checked first)
+    extend : double the base sample count of a sobol study, reusing every evaluated sample (an extension that was
+        cut off is completed instead, to the N it asked for)
     force : replace an existing archive, or resume one made by another gearuq version
     quiet : no progress output
+    resume_or_start : resume the archive if it exists, else start it
     """
     summary = execute_study(study, out=out, scheduler=scheduler, workers=workers, resume=resume, extend=extend,
-                            force=force, quiet=quiet, command=command, stream=stream)
+                            force=force, quiet=quiet, command=command, stream=stream,
+                            resume_or_start=resume_or_start)
     return Archive.open(summary.path).dataset()
+
+
+def check_workers(workers: int | None, scheduler: str, say: Callable[[str], None]) -> None:
+    """``workers`` must be 1..MAX_WORKERS; more local workers than cores is allowed, with a warning."""
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        raise UsageError(f"--workers {workers!r}: must be an integer from 1 to {MAX_WORKERS}")
+    cores = os.cpu_count() or 1
+    if scheduler == "local" and workers > cores:
+        say(f"warning: {workers} local workers on {cores} cores: they share the cores, so the run is no faster "
+            f"than with {cores} (and each worker holds its own memory)")
 
 
 def execute_study(study: Study | str | Path, *, out: str | Path = "results", scheduler: str | None = None,
                   workers: int | None = None, resume: bool = False, extend: bool = False, force: bool = False,
-                  quiet: bool = False, command: str = "", stream: TextIO | None = None) -> RunSummary:
-    """As :func:`run_study`, returning a :class:`RunSummary` (used by the CLI)."""
+                  quiet: bool = False, command: str = "", stream: TextIO | None = None,
+                  resume_or_start: bool = False) -> RunSummary:
+    """As :func:`run_study`, returning a :class:`RunSummary` (used by the CLI).
+
+    Every argument is checked before anything is written: the study, the scheduler (its address is connected to
+    and asked what it is), the workers, the output folder, and whether the archive exists as the mode needs.
+    """
     t_start = time.perf_counter()
     if not isinstance(study, Study):
         study = load_study(study)
+    warn = Progress(0, False, stream).message
+    sched = scheduler or study.execution.scheduler
+    check_workers(workers or study.execution.workers, sched, warn)
+    if sched not in SCHEDULER_WORDS:
+        sched = check_scheduler(sched, Patience.from_environment().connect)
     path = archive_path(study, out)
-    Path(out).mkdir(parents=True, exist_ok=True)
-    with writer_lock(path):
-        return _execute(study, path, t_start, scheduler=scheduler, workers=workers, resume=resume, extend=extend,
-                        force=force, quiet=quiet, command=command, stream=stream)
+    out_dir = Path(out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out {out}: is a file, not a folder")
+    if not path.exists():
+        if resume and not resume_or_start:
+            raise UsageError(f"--resume: there is no archive to resume at {path} (check --out and [study] name; "
+                             "--resume-or-start starts it when it does not exist)")
+        if extend:
+            raise UsageError(f"--extend: there is no archive to extend at {path}; run the study first")
+    elif not (resume or extend or force or resume_or_start):
+        raise ArchiveError(f"{path} already exists; use --resume to continue it, --extend to grow it, "
+                           "or --force to replace it")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with writer_lock(path) as taken_over:
+            if taken_over:
+                warn(f"note: {taken_over}")
+            return _execute(study, path, t_start, scheduler=sched, workers=workers,
+                            resume=resume or resume_or_start, extend=extend, force=force, quiet=quiet,
+                            command=command, stream=stream)
+    except OSError as err:
+        raise UsageError(environment_message(err, path)) from err
 
 
-def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None, workers: int | None, resume: bool,
+def environment_message(err: OSError, path: Path) -> str:
+    """One line naming the path and the cause of an error of the file system (ENOSPC, read-only, ...)."""
+    where = err.filename or path
+    cause = err.strerror or str(err) or type(err).__name__
+    if err.errno == errno.ENOSPC:
+        return (f"cannot write {where}: {cause}; the archive is consistent: free some space, then continue with "
+                "--resume")
+    if err.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+        return f"cannot write {where}: {cause}; choose a writable --out folder"
+    return f"{where}: {cause}"
+
+
+def _execute(study: Study, path: Path, t_start: float, *, scheduler: str, workers: int | None, resume: bool,
              extend: bool, force: bool, quiet: bool, command: str, stream: TextIO | None) -> RunSummary:
     checkpoints.reached("run_start", path)
     progress = Progress(0, quiet, stream)
     model = model_for(study)
     if extend and study.design != "sobol":
         raise ArchiveError(f"--extend applies to design 'sobol' (doubling N); this study is {study.design!r}")
+    sched = scheduler
+    n_workers = workers or study.execution.workers
+    actual_workers = 1 if sched == "synchronous" else (n_workers or (os.cpu_count() or 1) if sched == "local"
+                                                       else n_workers or 0)
+    run_record: dict[str, Any] = {"start": now(), "command": command, "scheduler": sched, "workers": actual_workers}
+    marker = {"run_in_progress": {"start": run_record["start"], "command": command}}
     arch: Archive
-    if path.exists():
-        if not (resume or extend or force):
-            raise ArchiveError(f"{path} already exists; use --resume to continue it, --extend to grow it, "
-                               "or --force to replace it")
-        if force and not (resume or extend):
-            shutil.rmtree(path)
-            arch = Archive.create(path, study, build_design(study), model, command=command)
-            progress.message(f"replaced {path}")
-        else:
-            arch = Archive.open(path, read_only=False)
-            _check_identity(arch, study, force)
-            current = int(arch.attrs.get("samples") or study.samples or 0)
-            target = current * 2 if extend else current
-            pending_ext = int(arch.attrs.get("extending_to") or 0)
-            if extend or pending_ext:
-                grown = study.with_samples(target if extend else current)
-                if extend and grown.n_evaluations > study.execution.max_evaluations:
-                    raise ArchiveError(f"--extend to N = {target} needs {grown.n_evaluations} evaluations, more than "
-                                       f"[execution] max_evaluations = {study.execution.max_evaluations}")
-                design = build_design(grown)
-                stored = {name: arch.read(name, slice(0, min(arch.n_samples, len(design)))) for name in design.values}
-                for name, v in stored.items():
-                    if not np.array_equal(v, design.values[name][: v.size]):
-                        raise ArchiveError(f"{path}: the design of N = {current} is not a prefix of the design of "
-                                           f"N = {target} (input {name!r} differs); cannot extend")
-                arch.extend(grown, design)
-                study = grown
-                progress.message(f"extended {path} to N = {study.samples} ({len(design)} evaluations)")
-            elif study.samples is not None and current and current != study.samples:
-                study = study.with_samples(current)
+    if path.exists() and not (force and not (resume or extend)):
+        arch = Archive.open(path, read_only=False)
+        _check_identity(arch, study, force)
+        kept = verify_kept(arch)
+        if kept:
+            shown = "; ".join(str(m) for m in kept[:3]) + (f"; ... ({len(kept)} in all)" if len(kept) > 3 else "")
+            raise ArchiveCorrupt(f"{path}: what the archive keeps does not match its hashes, so it is not resumed: "
+                                 f"{shown}. `python -m gearuq verify {path}` lists everything; --force starts over")
+        arch.put_attrs(marker)
+        attrs = arch.attrs
+        current = int(attrs.get("samples") or study.samples or 0)
+        cut_off = int(attrs.get("extending_to") or 0)
+        target = cut_off or (current * 2 if extend else 0)
+        if target:
+            if cut_off:
+                progress.message(f"completing the extension to N = {cut_off} that was cut off"
+                                 + ("; run --extend again to double N further" if extend else ""))
+            study = grow(arch, study, target)
+            progress.message(f"extended {path} to N = {study.samples} ({arch.n_samples} evaluations)")
+        elif study.samples is not None and current and current != study.samples:
+            study = study.with_samples(current)
     else:
-        if extend:
-            raise ArchiveError(f"--extend: {path} does not exist; run the study first")
-        arch = Archive.create(path, study, build_design(study), model, command=command)
+        if path.exists():  # --force without --resume or --extend
+            shutil.rmtree(path)
+        arch = Archive.create(path, study, build_design(study), model, command=command, attrs=marker)
+        if force:
+            progress.message(f"replaced {path}")
     checkpoints.reached("archive_ready", path)
     # the design as stored (extensions included) defines the work
     n = arch.n_samples
@@ -168,17 +227,12 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
         if model.seed_input is not None:
             inputs[model.seed_input] = sample_seeds(study, idx)
         tasks.append(Task(int(chunk), idx, inputs))
-    sched = scheduler or study.execution.scheduler
-    n_workers = workers or study.execution.workers
-    progress = Progress(int(todo.size), quiet, stream)
-    actual_workers = 1 if sched == "synchronous" else (n_workers or (os.cpu_count() or 1) if sched == "local"
-                                                       else n_workers or 0)
+    progress = Progress(int(todo.size), quiet, stream, workers=actual_workers if sched != "synchronous" else 1)
     if todo.size:
         where = f"local, {actual_workers} workers" if sched == "local" else sched
         progress.message(f"{study.name}: {todo.size} of {n} samples to evaluate in {len(tasks)} chunks "
                          f"({where}) -> {path}")
-    run_record = {"start": now(), "command": command, "scheduler": sched, "workers": actual_workers,
-                  "samples_to_evaluate": int(todo.size)}
+    run_record["samples_to_evaluate"] = int(todo.size)
     evaluated = 0
     timing: dict[str, float] = {"setup": time.perf_counter() - t_start}
     compute = write = 0.0
@@ -191,29 +245,47 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
             compute += float(np.nansum(result.wall_time))
             evaluated += len(task.index)
             progress.update(len(task.index))
+        timing["evaluation"] = time.perf_counter() - t_eval - timing.get("cluster_start", 0.0)
+        timing["model_compute"] = compute  # summed over workers
+        timing["archive_writes"] = write
+        t_an = time.perf_counter()
+        checkpoints.reached("analysis", path)
+        summary_notes = analyse_archive(arch, study)
+        checkpoints.reached("analysis_written", path)
     except KeyboardInterrupt:
         progress.message(f"\ninterrupted; the archive is consistent: continue with --resume ({path})")
         run_record.update({"end": now(), "evaluated": evaluated, "interrupted": True})
-        arch.set_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record]})
+        arch.put_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record]}, remove=("run_in_progress",))
         raise
-    timing["evaluation"] = time.perf_counter() - t_eval - timing.get("cluster_start", 0.0)
-    timing["model_compute"] = compute  # summed over workers
-    timing["archive_writes"] = write
-    t_an = time.perf_counter()
-    checkpoints.reached("analysis", path)
-    summary_notes = analyse_archive(arch, study)
-    checkpoints.reached("analysis_written", path)
     timing["analysis"] = time.perf_counter() - t_an
     status = arch.read("status")
     counts = status_counts(status)
     run_record.update({"end": now(), "evaluated": evaluated, "seconds": round(time.perf_counter() - t_start, 3),
                        "timing": {k: round(v, 4) for k, v in timing.items()},
                        **{f"n_{k}": v for k, v in counts.items()}})
-    attrs = arch.attrs
-    runs = list(attrs.get("runs", [])) + [run_record]
-    arch.set_attrs({"runs": runs, "finished": now(), "status_counts": counts, "versions_last_run": versions()})
+    runs = list(arch.attrs.get("runs", [])) + [run_record]
+    arch.put_attrs({"runs": runs, "finished": now(), "status_counts": counts, "versions_last_run": versions()},
+                   remove=("run_in_progress",))
     checkpoints.reached("run_end", path)
     return RunSummary(path, counts, evaluated, summary_notes, time.perf_counter() - t_start)
+
+
+def grow(arch: Archive, study: Study, samples: int) -> Study:
+    """Grow the archive of a sobol ``study`` to base sample count ``samples`` (its design must be a prefix of the
+    grown one); return the grown study. Completes a growth that was cut off (``extending_to``), idempotently."""
+    grown = study.with_samples(samples)
+    if grown.n_evaluations > study.execution.max_evaluations:
+        raise ArchiveError(f"--extend to N = {samples} needs {grown.n_evaluations} evaluations, more than "
+                           f"[execution] max_evaluations = {study.execution.max_evaluations}")
+    design = build_design(grown)
+    n_old = int(arch.attrs.get("n_samples") or arch.n_samples)
+    for name in design.values:
+        stored = arch.read(name, slice(0, min(n_old, len(design))))
+        if not np.array_equal(stored, design.values[name][: stored.size]):
+            raise ArchiveError(f"{arch.path}: the stored design is not a prefix of the design of N = {samples} "
+                               f"(input {name!r} differs); cannot extend")
+    arch.extend(grown, design)
+    return grown
 
 
 def _write_result(arch: Archive, task: Task, result: ChunkResult) -> None:
@@ -255,12 +327,7 @@ def analyse_archive(arch: Archive, study: Study) -> list[str]:
     result = analyse(study, unit=np.asarray(arch.read("design_unit")), block=np.asarray(arch.read("design_block")),
                      status=np.asarray(arch.read("status")), outputs=outputs, inputs=inputs)
     ds = result.dataset
-    old = [v for v in arch.names() if v in ANALYSIS_VARIABLES]
-    arch.delete_variables(old + [d for d in ANALYSIS_DIMS if d in arch.names()])
-    if ds.data_vars:
-        ds = ds.copy()
-        ds.attrs = {}
-        arch.write_dataset(ds)
-    arch.set_attrs({"analysis_notes": "\n".join(result.notes), "analysis": study.design if ds.data_vars else ""})
+    arch.replace_analysis(ds if ds.data_vars else ds.drop_vars(list(ds.variables)),
+                          {"analysis_notes": "\n".join(result.notes), "analysis": study.design if ds.data_vars else ""})
     return result.notes
 
