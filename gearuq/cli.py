@@ -1,8 +1,10 @@
 """Command-line interface: ``python -m gearuq COMMAND`` (``gearuq COMMAND`` when installed).
 
 Exit statuses: 0 all samples ok; 3 completed with failed or invalid samples
-(recorded in the archive); 2 bad input (study file, arguments, archive
-mismatch); 4 ``verify`` found a mismatch; 1 internal error.
+(recorded in the archive); 2 bad input (study file, arguments, a folder or a
+scheduler that cannot be used, archive mismatch); 4 a damaged archive (``verify``
+found a mismatch, or an archive is unreadable or does not match its hashes);
+1 internal error. Every argument is checked before anything is written.
 """
 
 from __future__ import annotations
@@ -15,15 +17,29 @@ import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from .study.errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_VERIFY, ArchiveError, StudyError
+from .study.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_VERIFY,
+    ArchiveCorrupt,
+    ArchiveError,
+    StudyError,
+    UsageError,
+)
+
+#: The most worker processes --workers accepts (as [execution] workers; gearuq.study.schedulers.MAX_WORKERS).
+MAX_WORKERS = 4096
 
 EXAMPLES = {
     "run": "python -m gearuq run studies/sobol.toml --out results\n"
            "  python -m gearuq run studies/sobol.toml --resume          # after an interruption\n"
+           "  python -m gearuq run studies/sobol.toml --resume-or-start # resume it, or start it if there is none\n"
            "  python -m gearuq run studies/sobol.toml --extend          # double N, reuse every sample\n"
            "  python -m gearuq run studies/sobol.toml --scheduler tcp://10.0.0.5:8786",
     "validate": "python -m gearuq validate studies/sobol.toml",
-    "plan": "python -m gearuq plan studies/sobol.toml             # evaluations, time and size before a run",
+    "plan": "python -m gearuq plan studies/sobol.toml             # evaluations, time and size before a run\n"
+            "  python -m gearuq plan studies/user.toml --pilot     # also time a user model (runs its code)",
     "show": "python -m gearuq show results/sobol.zarr",
     "export": "python -m gearuq export results/sobol.zarr --format csv --out exported/",
     "verify": "python -m gearuq verify results/sobol.zarr",
@@ -134,8 +150,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .study.schema import load_study
 
     study = load_study(args.study)
+    plan = plan_study(study, pilot=args.pilot, workers=args.workers, scheduler=args.scheduler)
+    for warning in plan.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     print(f"{args.study}: design {study.design!r}, factors {', '.join(study.factors)}")
-    for line in plan_study(study, pilot=args.pilot, workers=args.workers, scheduler=args.scheduler).lines():
+    for line in plan.lines():
         print(f"  {line}")
     return EXIT_OK
 
@@ -148,7 +167,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     command = "python -m gearuq " + " ".join(shlex.quote(a) for a in (args._argv or []))
     summary = execute_study(study, out=args.out, scheduler=args.scheduler, workers=args.workers,
                             resume=args.resume, extend=args.extend, force=args.force, quiet=args.quiet,
-                            command=command)
+                            command=command, resume_or_start=args.resume_or_start)
     c = summary.counts
     if not args.quiet:
         print(f"{summary.path}: {c['ok']} ok, {c['failed']} failed, {c['invalid']} invalid, {c['pending']} pending; "
@@ -184,11 +203,12 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
-    from .study.verify import verify_archive
+    from .study.errors import display_key
+    from .study.verify import iter_lines, verify_archive
 
     report = verify_archive(Path(args.archive))
-    for m in report.mismatches:
-        print(f"MISMATCH {m}", file=sys.stderr)
+    for line in iter_lines(report):
+        print(display_key(line), file=sys.stderr)
     verdict = "ok" if report.ok else f"{len(report.mismatches)} mismatch(es)"
     print(f"{args.archive}: {verdict}; {report.chunks_checked} chunks checked ({report.chunks_pending} pending), "
           f"{report.indices_checked} index values recomputed")
@@ -203,14 +223,22 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _one_line(err: BaseException) -> str:
+    from .study.errors import display_key
+
+    return display_key(" ".join(str(err).split("\n")))
+
+
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
     "run": (_cmd_run, "run a study file into a resumable zarr archive, then show the ranking"),
     "validate": (_cmd_validate, "check a study file without running anything; print the evaluations it needs"),
-    "plan": (_cmd_plan, "estimate a run's evaluations, chunks, wall time (from a timed pilot batch) and archive size"),
+    "plan": (_cmd_plan, "estimate a run's evaluations, chunks, wall time (from a timed pilot batch) and archive size "
+                        "(runs a user model only with --pilot)"),
     "show": (_cmd_show, "print an archive's summary and ranking (read-only)"),
     "export": (_cmd_export, "write an archive as netCDF or CSV for other tools (read-only)"),
     "report": (_cmd_report, "write figures and a self-contained HTML report of an archive (read-only)"),
-    "verify": (_cmd_verify, "recompute an archive's chunk hashes and indices; exit 4 on any mismatch (read-only)"),
+    "verify": (_cmd_verify, "check an archive's hashes, design, provenance and indices against its study; exit 4 on "
+                            "any mismatch (read-only)"),
     "params": (_cmd_params, "list every model parameter (or output) with unit, default, range and source"),
     "schema": (_cmd_schema, "print the JSON Schema of a study file (for editors) or the key tables of the docs"),
 }
@@ -221,8 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="gearuq", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Uncertainty quantification of gear tooth-surface roughness, wear and vibration.",
         epilog=textwrap.dedent("""\
-            exit status: 0 ok; 3 completed with failed or invalid samples; 2 bad input; 4 verify mismatch;
-            1 internal error
+            exit status: 0 ok; 3 completed with failed or invalid samples; 2 bad input (a study file, an argument,
+            a folder, a scheduler); 4 a damaged archive or a verify mismatch; 1 internal error
             docs: docs/tutorial.md, docs/study-file.md, docs/model-reference.md, docs/archive-format.md"""))
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -238,10 +266,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="folder of the archive OUT/NAME.zarr (default: results)")
     p.add_argument("--scheduler", help="'local', 'synchronous' or an existing Dask scheduler's address "
                                        "(default: [execution] scheduler)")
-    p.add_argument("--workers", type=int, help="local worker processes (default: [execution] workers)")
+    p.add_argument("--workers", type=_workers, help=f"local worker processes, 1 to {MAX_WORKERS} (default: "
+                                                      "[execution] workers, else one per core)")
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--resume", action="store_true", help="continue an interrupted run")
-    mode.add_argument("--extend", action="store_true", help="double N of a sobol study, reusing every sample")
+    mode.add_argument("--resume", action="store_true", help="continue an interrupted run (the archive must exist; "
+                                                            "the hashes of what it keeps are checked first)")
+    mode.add_argument("--resume-or-start", action="store_true", help="resume the archive if it exists, else start it")
+    mode.add_argument("--extend", action="store_true", help="double N of a sobol study, reusing every sample (or "
+                                                            "complete an extension that was cut off)")
     p.add_argument("--force", action="store_true", help="replace an existing archive (or resume across versions)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("--report", action="store_true", help="also write the HTML report (into report/NAME/ beside the "
@@ -249,13 +281,18 @@ def build_parser() -> argparse.ArgumentParser:
     add("validate").add_argument("study", help="study file (TOML)")
     p = add("plan")
     p.add_argument("study", help="study file (TOML)")
-    p.add_argument("--pilot", type=int, default=16, help="samples in the timed pilot batch (default 16)")
-    p.add_argument("--workers", type=int, help="workers to plan for (default: [execution] workers)")
+    p.add_argument("--pilot", type=_pilot, nargs="?", const=0, default=None, metavar="N",
+                   help="time a pilot batch of the study's own design in this process: always for the gear chain, "
+                        "only with this option for a user model (it runs the model's code); N samples per batch "
+                        "(default: as many as fit in about 2 s)")
+    p.add_argument("--workers", type=_workers, help=f"workers to plan for, 1 to {MAX_WORKERS} (default: [execution] "
+                                                      "workers)")
     p.add_argument("--scheduler", help="scheduler to plan for (default: [execution] scheduler)")
     add("show").add_argument("archive", help="archive folder NAME.zarr")
     p = add("export")
     p.add_argument("archive", help="archive folder NAME.zarr")
-    p.add_argument("--format", choices=("netcdf", "csv"), required=True)
+    p.add_argument("--format", choices=("netcdf", "csv"), required=True,
+                   help="netcdf: one NAME.nc file (netCDF-3); csv: NAME_samples.csv and NAME_indices.csv")
     p.add_argument("--out", help="output folder (default: beside the archive)")
     p = add("report")
     p.add_argument("archive", help="archive folder NAME.zarr")
@@ -270,6 +307,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer (1 to {MAX_WORKERS})") from None
+    if not 1 <= value <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(f"{value} is outside 1 to {MAX_WORKERS}")
+    return value
+
+
+def _pilot(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer (1 to 100000)") from None
+    if not 1 <= value <= 100_000:
+        raise argparse.ArgumentTypeError(f"{value} is outside 1 to 100000")
+    return value
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -280,8 +337,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except StudyError as err:
         print(err, file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ArchiveError as err:
-        print(f"gearuq {args.command}: {err}", file=sys.stderr)
+    except ArchiveCorrupt as err:
+        print(f"gearuq {args.command}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_VERIFY
+    except (ArchiveError, UsageError) as err:
+        print(f"gearuq {args.command}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:  # the environment: a full disk, a read-only or missing folder, ...
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"gearuq {args.command}: {where}{err.strerror or err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return 130

@@ -3,15 +3,45 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+import os
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .archive import Archive
+from .archive import STUDY_NAME_RE, Archive
+from .errors import ArchiveCorrupt, UsageError
 
-__all__ = ["export"]
+__all__ = ["export", "file_stem"]
+
+
+def file_stem(attrs: Mapping[str, Any], path: Path) -> str:
+    """The archive's study name, as files written from it are named: re-validated here (it was validated when the
+    archive was written), so a tampered attribute can never name a file outside the destination."""
+    name = attrs.get("study_name")
+    if not isinstance(name, str) or not STUDY_NAME_RE.fullmatch(name):
+        raise ArchiveCorrupt(f"{path}: the attribute study_name {name!r} is not a study name (the archive was "
+                             f"edited); `python -m gearuq verify {path}` lists what else differs")
+    return name
+
+
+def _inside(folder: Path, name: str) -> Path:
+    target = folder / name
+    if target.resolve().parent != folder.resolve():
+        raise ArchiveCorrupt(f"{target} would be written outside {folder}")
+    return target
+
+
+def _write(target: Path, write: Callable[[Path], None]) -> None:
+    """Write ``target`` whole or not at all (a temporary file beside it, then a rename)."""
+    tmp = target.with_name(target.name + ".partial")
+    try:
+        write(tmp)
+        os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def _plain_attrs(attrs: Mapping[Any, Any]) -> dict[str, str | int | float]:
@@ -34,12 +64,24 @@ def _plain_attrs(attrs: Mapping[Any, Any]) -> dict[str, str | int | float]:
 def export(path: Path, fmt: str, out: Path | None = None) -> list[Path]:
     """Write ``path`` (read-only) as ``NAME.nc`` or ``NAME_samples.csv`` + ``NAME_indices.csv``; return the files."""
     arch = Archive.open(path)
-    ds = arch.dataset().load()
-    name = ds.attrs.get("study_name", Path(path).stem)
+    name = file_stem(arch.attrs, Path(path))
     out = Path(out) if out is not None else Path(path).parent
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: is a file, not a folder")
+    a_res, o_res = Path(path).resolve(), out.resolve()
+    if o_res == a_res or a_res in o_res.parents:
+        raise UsageError(f"--out {out} is inside the archive {path}; the archive is never written")
+    if fmt not in ("netcdf", "csv"):
+        raise ValueError(f"format must be 'netcdf' or 'csv'; got {fmt!r}")
+    try:
+        ds = arch.dataset().load()
+    except Exception as err:  # noqa: BLE001 - a damaged chunk or metadata document: say so, in one line
+        first_line = str(err).splitlines()[0] if str(err) else ""
+        raise ArchiveCorrupt(f"{path} cannot be read ({type(err).__name__}: {first_line}); `python -m gearuq verify "
+                             f"{path}` says what is damaged") from None
     out.mkdir(parents=True, exist_ok=True)
     if fmt == "netcdf":
-        target = out / f"{name}.nc"
+        target = _inside(out, f"{name}.nc")
         import xarray as xr
 
         def plain(var: xr.DataArray) -> xr.Variable:
@@ -52,23 +94,22 @@ def export(path: Path, fmt: str, out: Path | None = None) -> list[Path]:
 
         clean = xr.Dataset({k: plain(v) for k, v in ds.data_vars.items()},
                            coords={k: plain(v) for k, v in ds.coords.items()}, attrs=_plain_attrs(ds.attrs))
-        clean.to_netcdf(target, engine="scipy")
+        _write(target, lambda p: clean.to_netcdf(p, engine="scipy"))
         return [target]
-    if fmt != "csv":
-        raise ValueError(f"format must be 'netcdf' or 'csv'; got {fmt!r}")
     # columns: the inputs, then the outputs, then the per-sample records, then anything else per sample
     inputs = [v for v in ds.attrs.get("inputs", []) if v in ds]
     outputs = [v for v in ds.attrs.get("outputs", []) if v in ds and ds[v].dims == ("sample",)]
     records = [v for v in ("status", "error", "wall_time", "worker") if v in ds]
     rest = [v for v in ds.data_vars if ds[v].dims == ("sample",) and v not in inputs + outputs + records]
     samples = ds[inputs + outputs + records + rest].to_dataframe()[inputs + outputs + records + rest]
-    first = out / f"{name}_samples.csv"
-    samples.to_csv(first)
+    first = _inside(out, f"{name}_samples.csv")
+    _write(first, samples.to_csv)
     files = [first]
     index_vars = [v for v in ds.data_vars if "output" in ds[v].dims and "sample" not in ds[v].dims
                   and set(ds[v].dims) <= {"output", "factor"}]
     if index_vars:
-        second = out / f"{name}_indices.csv"
-        ds[index_vars].to_dataframe().to_csv(second)
+        second = _inside(out, f"{name}_indices.csv")
+        table = ds[index_vars].to_dataframe()
+        _write(second, table.to_csv)
         files.append(second)
     return files

@@ -1,29 +1,41 @@
 """``gearuq plan``: what a run would cost before it starts.
 
-Evaluations, chunks and workers from the study; the wall time from a short
-timed pilot batch of the study's own design (evaluated here, in this process,
-after one warm-up call that loads or compiles the kernels); the archive's size
-from its variables.
+Evaluations, chunks and workers from the study; the archive's size from the
+model's description of its outputs; the wall time from a timed pilot of the
+study's own design, evaluated here, in this process. The pilot is a batch of
+samples spread over a small design of the same study (never the whole design,
+whatever its size), timed again and again after one warm-up call that loads or
+compiles the kernels: the estimate is the median batch, so one busy moment of
+the machine does not move it. The gear chain is always piloted; a user model
+(``[model] entry``) only when asked (``--pilot``), because piloting runs its code.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import statistics
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from .errors import UsageError
 from .models import model_for
-from .sampling import build_design, sample_seeds
-from .schema import Study
+from .sampling import Design, build_design, sample_seeds
+from .schedulers import MAX_WORKERS, Patience, check_scheduler
+from .schema import SCHEDULER_WORDS, Study
 
-__all__ = ["Plan", "plan_study"]
+__all__ = ["Plan", "plan_study", "pilot_design"]
 
 STARTUP_S = 2.0  # interpreter, imports, design
 CLUSTER_S = 2.5  # LocalCluster start and warm-up of the workers
 PARALLEL_EFFICIENCY = 0.9
+PILOT_SECONDS = 2.0  # timed batches until about this long (at least MIN_BATCHES of them)
+BATCH_SECONDS = 0.4  # the length of one timed batch, when the pilot's size is not given
+MIN_BATCHES, MAX_BATCHES = 5, 40
+PILOT_DESIGN_ROWS = 256  # the small design the pilot samples are spread over
 
 
 @dataclass
@@ -33,54 +45,144 @@ class Plan:
     chunk_size: int
     workers: int
     scheduler: str
-    pilot_samples: int
+    pilot_samples: int  # samples per timed batch (0: no pilot)
     first_call_s: float
-    per_sample_s: float
+    per_sample_s: float  # NaN without a pilot
     evaluation_s: float
     analysis_s: float
     wall_s: float
     archive_bytes: int
+    batches: int = 0
+    model: str = ""
+    warnings: list[str] = field(default_factory=list)
 
     def lines(self) -> list[str]:
         mib = self.archive_bytes / 2**20
-        return [
-            f"evaluations      {self.evaluations} in {self.chunks} chunks of up to {self.chunk_size}",
-            f"scheduler        {self.scheduler}, {self.workers} worker(s)",
-            f"pilot batch      {self.pilot_samples} samples of the design, {1e3 * self.per_sample_s:.2f} ms per "
-            f"sample on one core (first call, loading or compiling kernels: {self.first_call_s:.1f} s)",
-            f"estimated time   {self.wall_s:.0f} s end to end (evaluation {self.evaluation_s:.0f} s, analysis "
-            f"{self.analysis_s:.0f} s, start-up{' and cluster' if self.scheduler == 'local' else ''} "
-            f"{self.wall_s - self.evaluation_s - self.analysis_s:.0f} s)",
-            f"archive size     about {mib:.1f} MiB uncompressed (zarr compresses it further)",
-        ]
+        out = [f"evaluations      {self.evaluations} in {self.chunks} chunks of up to {self.chunk_size}",
+               f"scheduler        {self.scheduler}, {self.workers} worker(s)"]
+        if self.pilot_samples:
+            out += [f"pilot batch      {self.pilot_samples} samples of the design, timed {self.batches} times: "
+                    f"{1e3 * self.per_sample_s:.2f} ms per sample on one core (median; first call, loading or "
+                    f"compiling kernels: {self.first_call_s:.1f} s)",
+                    f"estimated time   {self.wall_s:.0f} s end to end (evaluation {self.evaluation_s:.0f} s, analysis "
+                    f"{self.analysis_s:.0f} s, start-up{' and cluster' if self.scheduler == 'local' else ''} "
+                    f"{self.wall_s - self.evaluation_s - self.analysis_s:.0f} s)"]
+        else:
+            out += [f"pilot batch      none: the model is a user entry point ({self.model}); `plan --pilot` times it "
+                    "(that imports and runs its code)",
+                    "estimated time   unknown without a pilot"]
+        out.append(f"archive size     about {mib:.1f} MiB uncompressed (zarr compresses it further)")
+        return out
 
 
-def plan_study(study: Study, *, pilot: int = 16, workers: int | None = None, scheduler: str | None = None) -> Plan:
-    """Estimate the cost of running ``study`` (runs a pilot batch of ``pilot`` samples in this process)."""
-    design = build_design(study)
+def pilot_design(study: Study, rows: int) -> tuple[Design, np.ndarray[Any, Any]]:
+    """A small design of the same study (at most about :data:`PILOT_DESIGN_ROWS` rows, whatever the study's size)
+    and the indices of ``rows`` samples spread over it."""
+    if study.design == "grid":
+        levels = [len(i.values or ()) for i in study.varying]
+        n = math.prod(levels) if levels else 1
+        flat = np.unique(np.linspace(0, n - 1, min(rows, n)).astype(np.int64))
+        pos = np.array(np.unravel_index(flat, levels)).T.reshape(len(flat), len(levels)) if levels else \
+            np.zeros((len(flat), 0), dtype=np.int64)
+        values = {}
+        j = 0
+        for spec in study.inputs:
+            if spec.is_constant and spec.distribution is not None:
+                values[spec.name] = np.full(len(flat), float(spec.distribution.params["value"]))
+                continue
+            values[spec.name] = np.asarray(spec.values or (), dtype=float)[pos[:, j]]
+            j += 1
+        unit = pos / np.maximum(np.array(levels, dtype=float) - 1, 1.0) if levels else pos.astype(float)
+        design = Design(unit, values, flat, np.full(len(flat), "", dtype=object))
+        return design, np.arange(len(flat))
+    samples = int(study.samples or 1)
+    per = max(study.n_evaluations // max(samples, 1), 1)  # evaluations per base sample
+    small = max(1, min(samples, PILOT_DESIGN_ROWS // per))
+    if study.design == "sobol":
+        small = 1 << max(small.bit_length() - 1, 0)
+    design = build_design(study.with_samples(small) if small != samples else study)
+    while len(design) < rows and small < samples:  # more pilot samples asked for than the small design has
+        small = min(samples, small * 2)
+        design = build_design(study.with_samples(small) if small != samples else study)
     n = len(design)
+    return design, np.unique(np.linspace(0, n - 1, min(rows, n)).astype(np.int64))
+
+
+def plan_study(study: Study, *, pilot: int | None = None, workers: int | None = None,
+               scheduler: str | None = None) -> Plan:
+    """Estimate the cost of running ``study``.
+
+    ``pilot``: None (not asked: the gear chain is piloted, a user model is not), 0 (asked: batches of about 0.3 s),
+    or the number of samples per timed batch. A scheduler address is checked (connected to) as ``run`` does.
+    """
+    warnings: list[str] = []
     sched = scheduler or study.execution.scheduler
-    w = 1 if sched == "synchronous" else (workers or study.execution.workers or os.cpu_count() or 1)
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise UsageError(f"--workers {workers}: must be from 1 to {MAX_WORKERS}")
+    if sched not in SCHEDULER_WORDS:
+        sched = check_scheduler(sched, Patience.from_environment().connect)
+    cores = os.cpu_count() or 1
+    w = 1 if sched == "synchronous" else (workers or study.execution.workers or cores)
+    effective = w
+    if sched == "local" and w > cores:
+        warnings.append(f"{w} local workers on {cores} cores: they share the cores, so the estimate is for {cores}")
+        effective = cores
     model = model_for(study)
-    # pilot samples spread over the design, so that costly corners are represented
-    take = np.unique(np.linspace(0, n - 1, min(pilot, n)).astype(int))
-    inputs = {k: v[take] for k, v in design.values.items()}
-    if model.seed_input is not None:
-        inputs[model.seed_input] = sample_seeds(study, take)
-    t0 = time.perf_counter()
-    model.evaluate({k: v[:1] for k, v in inputs.items()})
-    first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    outputs = model.evaluate(inputs).outputs
-    per = (time.perf_counter() - t0) / len(take)
-    evaluation = n * per / (w * (PARALLEL_EFFICIENCY if w > 1 else 1.0))
+    n = study.n_evaluations
+    chunk = study.execution.chunk_size
+    run_model = study.model.entry is None or pilot is not None
+    first = per = float("nan")
+    batch = batches = 0
+    evaluation = wall = float("nan")
     analysis = 0.0
     if study.design == "sobol":
         analysis = len(study.outputs) * 0.3 * (study.analysis.resamples / 1000) * max((study.samples or 0) / 1024, 0.1)
     elif study.design == "morris":
         analysis = 0.1 * len(study.outputs)
-    wall = STARTUP_S + (CLUSTER_S if sched == "local" else 0.0) + evaluation + analysis
-    per_sample_values = sum(int(np.prod(v.shape[1:])) for v in outputs.values())
-    per_sample_bytes = 8 * (per_sample_values + 2 * len(design.values) + 3) + 1 + 40  # + status, strings
-    return Plan(n, math.ceil(n / study.execution.chunk_size), study.execution.chunk_size, w, sched, len(take),
-                first, per, evaluation, analysis, wall, per_sample_bytes * n)
+    if run_model:
+        first, per, batch, batches = _pilot(study, model, pilot or 0)
+        evaluation = n * per / (effective * (PARALLEL_EFFICIENCY if effective > 1 else 1.0))
+        wall = STARTUP_S + (CLUSTER_S if sched == "local" else 0.0) + evaluation + analysis
+    coords = model.output_coords()
+    per_sample_values = sum(int(np.prod([len(coords[d]) for d in v.dims])) for v in model.outputs().values())
+    per_sample_bytes = 8 * (per_sample_values + 2 * len(study.inputs) + 3) + 1 + 40  # + status, strings
+    return Plan(n, math.ceil(n / chunk), chunk, w, sched, batch, first, per, evaluation, analysis, wall,
+                per_sample_bytes * n, batches, model.reference, warnings)
+
+
+def _pilot(study: Study, model: Any, size: int) -> tuple[float, float, int, int]:
+    """(first call [s], median seconds per sample, samples per batch, batches timed).
+
+    ``size`` 0: batches of about :data:`BATCH_SECONDS`, at most a chunk (the run evaluates chunks, and the time per
+    sample depends on the batch), found from a probe batch of a few samples."""
+    rows = max(size, min(study.execution.chunk_size, PILOT_DESIGN_ROWS))
+    design, spread = pilot_design(study, rows)
+
+    def inputs_of(take: np.ndarray[Any, Any]) -> dict[str, np.ndarray[Any, Any]]:
+        out = {k: v[take] for k, v in design.values.items()}
+        if model.seed_input is not None:
+            out[model.seed_input] = sample_seeds(study, take)
+        return out
+
+    def spread_over(k: int) -> np.ndarray[Any, Any]:
+        return np.unique(np.linspace(0, len(design) - 1, max(1, min(k, len(design)))).astype(np.int64))
+
+    t0 = time.perf_counter()
+    model.evaluate(inputs_of(spread[:1]))
+    first = time.perf_counter() - t0
+    if size:
+        take = spread_over(size)
+    else:
+        probe = spread_over(min(4, len(spread)))
+        model.evaluate(inputs_of(probe))  # a first batch of several samples may still compile
+        t0 = time.perf_counter()
+        model.evaluate(inputs_of(probe))
+        each = max((time.perf_counter() - t0) / len(probe), 1e-7)
+        take = spread_over(max(len(probe), min(len(spread), int(BATCH_SECONDS / each))))
+    times: list[float] = []
+    started = time.perf_counter()
+    while len(times) < MIN_BATCHES or (time.perf_counter() - started < PILOT_SECONDS and len(times) < MAX_BATCHES):
+        t0 = time.perf_counter()
+        model.evaluate(inputs_of(take))
+        times.append(time.perf_counter() - t0)
+    return first, statistics.median(times) / len(take), len(take), len(times)

@@ -8,7 +8,8 @@ from typing import TextIO
 
 import numpy as np
 
-from .archive import Archive
+from .archive import ANALYSIS_STATE, Archive
+from .errors import display_key
 from .factors import factor_inputs
 from .status import Status, status_counts
 
@@ -40,11 +41,13 @@ def summary_lines(path: Path) -> list[str]:
     notes = a.get("analysis_notes", "")
     for note in [n for n in notes.split("\n") if n]:
         lines.append(f"note: {note}")
+    if a.get(ANALYSIS_STATE) == "writing":
+        lines.append("note: the analysis was cut off while it was written; `run --resume` writes it again")
     bad = np.nonzero((status == Status.FAILED) | (status == Status.INVALID))[0]
     if bad.size:
-        errors = ds["error"].values
-        shown = "; ".join(f"#{i}: {errors[i][:200]}" for i in bad[:3])
-        lines.append(f"not ok: {bad.size} samples, e.g. {shown}")
+        first = display_key(str(ds["error"].values[bad[0]]))  # whole (model error text may hold control characters)
+        more = f" (and {bad.size - 1} more: `python -m gearuq report` lists them)" if bad.size > 1 else ""
+        lines.append(f"not ok: {bad.size} sample(s), e.g. #{bad[0]}: {first}{more}")
     analysis = a.get("analysis", "")
     if analysis == "sobol" and "ST" in ds:
         for out in ds["output"].values:
@@ -109,3 +112,5 @@ def summary_lines(path: Path) -> list[str]:
 def show(path: Path, stream: TextIO) -> None:
     for line in summary_lines(Path(path)):
         print(line, file=stream)
+    print(f"(not verified: `python -m gearuq verify {path}` checks every hash, the design and the indices)",
+          file=stream)

@@ -70,9 +70,9 @@ def test_every_problem_at_once_with_keys_and_suggestions():
     text = text.replace("[inputs.D]", "[inputs.D]\nbounds_ = 1\n")
     err = problems(text)
     msg = str(err)
-    assert "[study.design] 'sobl' is not allowed; allowed: did you mean 'sobol'?" in msg
-    assert "[inputs.D.bounds_] unknown key; allowed: did you mean 'bounds'?" in msg
-    assert "[outputs.nams] unknown key; allowed: did you mean 'names'?" in msg
+    assert "[study.design] 'sobl' is not allowed; did you mean 'sobol'? (allowed: one of 'sobol', 'grid', 'lhs', 'morris', 'mc')" in msg
+    assert "[inputs.D.bounds_] unknown key; did you mean 'bounds'?" in msg
+    assert "[outputs.nams] unknown key; did you mean 'names'?" in msg
     assert msg.startswith("s.toml: ")
     assert "see docs/study-file.md" in msg
 
@@ -92,7 +92,7 @@ def test_max_evaluations_refuses_big_studies():
     [
         (('[inputs.D]', '[inputs.module]'), "'module' cannot be sampled: gear geometry"),
         (('[inputs.D]', '[inputs.contact_mode]'), "'contact_mode' cannot be sampled: model settings are fixed"),
-        (('[inputs.D]', '[inputs.torqe]'), "[inputs.torqe] unknown model parameter; allowed: did you mean 'torque'?"),
+        (('[inputs.D]', '[inputs.torqe]'), "[inputs.torqe] unknown model parameter; did you mean 'torque'?"),
         (('bounds = [1.4, 1.6]', 'bounds = [1.6, 1.4]'), "[inputs.D.bounds] low must be below high"),
         (('bounds = [1.4, 1.6]', 'bounds = [1.4, 2.1]'), "leaves the physical range of D; allowed: 1 < D < 2"),
         (('bounds = [1.4, 1.6]', 'bounds = [1.4, 2.0]'), "leaves the physical range of D; allowed: 1 < D < 2"),
@@ -113,7 +113,7 @@ def test_max_evaluations_refuses_big_studies():
         (('name = "t"', 'name = "../evil"'), "cannot be used as an archive name"),
         (('name = "t"', 'name = "a/b"'), "cannot be used as an archive name"),
         (('[outputs]\nnames = ["vibration_max"]', '[outputs]\nnames = ["vibration_mx"]'),
-         "'vibration_mx' is not an output of the gear chain; allowed: did you mean 'vibration_max'?"),
+         "'vibration_mx' is not an output of the gear chain; did you mean 'vibration_max'?"),
     ],
 )
 def test_bad_values_name_key_and_allowed(change, fragment):
@@ -234,7 +234,7 @@ def test_a_new_key_is_one_row_of_the_key_table(monkeypatch):
     msg = str(problems(BASE + "[analysis]\ntarget_halfwidth = 2\n"))
     assert "[analysis.target_halfwidth] must be between 0 and 1 (exclusive); got 2; allowed: e.g. 0.05" in msg
     msg = str(problems(BASE + "[analysis]\ntarget_halfwidt = 0.05\n"))
-    assert "[analysis.target_halfwidt] unknown key; allowed: did you mean 'target_halfwidth'?" in msg
+    assert "[analysis.target_halfwidt] unknown key; did you mean 'target_halfwidth'?" in msg
     assert "| `target_halfwidth` | number | none | strictly between 0 and 1 |" in render.markdown_tables()
     prop = render.json_schema()["properties"]["analysis"]["properties"]["target_halfwidth"]
     assert prop["exclusiveMinimum"] == 0.0 and prop["exclusiveMaximum"] == 1.0

@@ -85,6 +85,7 @@ def make_report(archive: Path, out: Path | None = None, *, quiet: bool = False) 
     elif (out / "claims.md").exists():
         (out / "claims.md").unlink()
     say(f"{len(figs.records)} figures -> {index}")
+    say(f"not verified: `python -m gearuq verify {archive}` checks every hash, the design and the indices")
     return index
 
 

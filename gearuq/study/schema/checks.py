@@ -18,7 +18,7 @@ from typing import Any, TypeVar
 from ...physics.params import ParameterInfo, parameter_table
 from ..distributions import DISTRIBUTIONS, Distribution, make_distribution
 from ..errors import Problem, StudyError
-from .keys import IDENT_RE, INVALID, RANDOM_DESIGNS, closest, section, show
+from .keys import IDENT_RE, INVALID, MIN_SAMPLES, RANDOM_DESIGNS, closest, section, show
 from .model import AnalysisSpec, ExecutionSpec, InputSpec, ModelSpec, Study
 from .parse import Checked, Structure
 from .units import UNIT_CONVERSIONS
@@ -79,7 +79,12 @@ class _Rules:
                 if design == "sobol" and samples & (samples - 1):
                     lower = 1 << (samples.bit_length() - 1)
                     self.bad("study.samples", f"{samples} is not a power of two (Sobol' balance needs one)",
-                             f"e.g. {lower} or {lower * 2}")
+                             f"e.g. {max(lower, MIN_SAMPLES['sobol'])} or {max(lower * 2, MIN_SAMPLES['sobol'])}")
+                    samples = None
+                elif samples < MIN_SAMPLES[design]:
+                    unit = {"sobol": "Saltelli blocks", "morris": "trajectories"}.get(design, "samples")
+                    self.bad("study.samples", f"{samples} is too few for the analysis of design {design!r}: it needs "
+                                              f"at least {MIN_SAMPLES[design]} {unit}", f">= {MIN_SAMPLES[design]}")
                     samples = None
         elif design == "grid" and st.given("samples"):
             self.bad("study.samples", "is not used by design 'grid': the grid follows from the inputs' values",
@@ -336,6 +341,51 @@ class _Rules:
                 series = _valid(t, "series", [])
         return tuple(names), tuple(series)
 
+    # -- names ------------------------------------------------------------------------------------------------------
+    def names(self, inputs: list[InputSpec], outputs: tuple[str, ...]) -> None:
+        """Inputs, outputs and groups against the archive's reserved names and against each other (ignoring case:
+        each becomes a folder of the archive, or a label of its analysis). A group may share its name with one of
+        its own inputs (they name the same factor), not with any other input or an output."""
+        from ..archive import RESERVED
+
+        reserved = {r.casefold(): (r, use) for r, use in RESERVED.items()}
+        uses: dict[str, tuple[str, str]] = {}  # folded name -> (key of its first use, what it is there)
+
+        def claim(name: str, key: str, what: str) -> None:
+            folded = name.casefold()
+            if folded in reserved:
+                r, use = reserved[folded]
+                same = "" if r == name else f" (as {r!r}, ignoring case)"
+                self.bad(key, f"{what} {name!r} has a name the archive uses{same}: {use}; choose another name")
+                return
+            if folded in uses:
+                first, other = uses[folded]
+                same = "" if first.split(".")[-1] == name else " (ignoring case)"
+                outside = ", which is not in the group" if what == "group" and other == "input" else ""
+                self.bad(key, f"{what} {name!r} has the name of the {other} [{first}]{same}{outside}; choose "
+                              "another name")
+                return
+            uses.setdefault(folded, (key, what))
+
+        for i in inputs:
+            claim(i.name, f"inputs.{i.name}", "input")
+        for j, name in enumerate(outputs):
+            claim(name, f"outputs.names[{j}]", "output")
+        members: dict[str, set[str]] = {}
+        for i in inputs:
+            if i.group:
+                members.setdefault(i.group, set()).add(i.name)
+        seen: set[str] = set()
+        for i in inputs:
+            if not i.group or i.group in seen:
+                continue
+            seen.add(i.group)
+            folded = i.group.casefold()
+            inside = {m.casefold() for m in members[i.group]}
+            if folded in uses and uses[folded][1] == "input" and folded in inside:
+                continue  # a group named like one of its own inputs: the same factor
+            claim(i.group, f"inputs.{i.name}.group", "group")
+
     # -- [execution], [analysis] ------------------------------------------------------------------------------------
     def execution(self) -> ExecutionSpec:
         return _spec(ExecutionSpec, self.structure["execution"])
@@ -362,6 +412,7 @@ class _Rules:
                 if i.values is not None:
                     self.bad(f"inputs.{i.name}.values", f"only design 'grid' takes values; design {design!r} "
                              "samples a distribution", "distribution = ...")
+        self.names(inputs, outputs)
         if self.problems:
             raise StudyError(self.path, self.problems)
         study = Study(**head, model=model, inputs=tuple(inputs), outputs=outputs, series=series, execution=execution,

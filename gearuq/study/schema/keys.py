@@ -36,12 +36,15 @@ from .types import (
 
 __all__ = ["ValueType", "Text", "Integer", "Number", "Boolean", "Table", "Interval", "NumberList", "TextList",
            "Key", "FreeKeys", "Section", "SECTIONS", "INVALID", "DESIGNS", "RANDOM_DESIGNS", "ON_FAILURE",
-           "SCHEDULER_WORDS", "REQUIRED", "show", "closest", "section"]
+           "SCHEDULER_WORDS", "REQUIRED", "show", "closest", "section", "MIN_SAMPLES"]
 
 DESIGNS = ("sobol", "grid", "lhs", "morris", "mc")
 RANDOM_DESIGNS = ("sobol", "lhs", "morris", "mc")
 SCHEDULER_WORDS = ("local", "synchronous")
 ON_FAILURE = ("drop", "refuse", "keep_invalid")
+#: The smallest [study] samples whose analysis gives numbers: 4 Saltelli blocks for sobol (its indices need them),
+#: 2 Morris trajectories, 2 samples for lhs and mc (a standard deviation).
+MIN_SAMPLES = {"sobol": 4, "morris": 2, "lhs": 2, "mc": 2}
 
 NAME_RE = re.compile(r"^(?!.*\.\.)[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 IDENT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")
@@ -126,7 +129,8 @@ _STUDY = (
     Key("study", "design", Text(choices=DESIGNS), REQUIRED, "the design (below)", missing=", ".join(DESIGNS)),
     Key("study", "samples", Integer(1, 2**40, hi_doc="2^40"), REQUIRED,
         "`sobol`: base sample count N; `morris`: number of trajectories r; `lhs`, `mc`: number of samples",
-        rules="**a power of two for `sobol`**; not allowed for `grid`", units="samples",
+        rules="**a power of two for `sobol`**; at least 4 for `sobol`, 2 for `morris`, `lhs` and `mc` (fewer give no "
+              "analysis); not allowed for `grid`", units="samples",
         default_doc="required except for `grid`"),
     Key("study", "seed", Integer(0, 2**63 - 1, hi_doc="2^63 - 1"), 0,
         "master seed: the design, the bootstrap of the analysis and any random model input are all derived from it",

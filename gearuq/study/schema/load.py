@@ -16,6 +16,8 @@ def load_study(path: str | Path) -> Study:
     """Read and validate a study file; raise :class:`StudyError` listing every problem."""
     path = Path(path)
     try:
+        if path.exists() and not path.is_dir() and not path.is_file():  # a FIFO or a device would block or
+            raise StudyError(path, [Problem("", "is not a regular file; a study file is TOML text")])  # never end
         raw = path.read_bytes()
     except FileNotFoundError:
         raise StudyError(path, [Problem("", "file not found")]) from None

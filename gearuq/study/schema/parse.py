@@ -64,10 +64,35 @@ class Structure:
         return self.named["inputs"]
 
 
+#: Values nested deeper than this (lists in lists, tables in tables) are refused: no study needs them.
+MAX_DEPTH = 32
+
+
+def _depth(value: Any) -> int:
+    """How deeply ``value`` nests lists and tables (iteratively: a deep value cannot exhaust the stack here)."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, dict):
+            children = list(v.values())
+        elif isinstance(v, list):
+            children = v
+        else:
+            continue
+        deepest = max(deepest, d + 1)
+        if deepest > MAX_DEPTH:
+            return deepest
+        stack.extend((c, d + 1) for c in children)
+    return deepest
+
+
 def decode(text: str, path: str | Path | None) -> dict[str, Any]:
     """The TOML content of ``text``; :class:`StudyError` with the line and column when it is not TOML."""
     try:
-        return tomllib.loads(text)
+        content = tomllib.loads(text)
+    except RecursionError:
+        raise StudyError(path, [Problem("", f"nests lists or tables too deeply to be read (a study needs at most "
+                                            f"{MAX_DEPTH} levels)")]) from None
     except tomllib.TOMLDecodeError as err:
         msg = str(err)
         m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
@@ -78,6 +103,10 @@ def decode(text: str, path: str | Path | None) -> dict[str, Any]:
             where = f"line {len(lines)}, column {len(lines[-1]) + 1} (end of file): "
         detail = re.sub(r"\s*\((at line \d+, column \d+|at end of document)\)", "", msg) or "invalid TOML"
         raise StudyError(path, [Problem("", f"is not valid TOML: {where}{detail}")]) from None
+    if _depth(content) > MAX_DEPTH:
+        raise StudyError(path, [Problem("", f"nests lists or tables more than {MAX_DEPTH} levels deep; a study needs "
+                                            "far fewer")])
+    return content
 
 
 def _unknown(prefix: str, table: dict[str, Any], allowed: tuple[str, ...], bad: Bad) -> None:

@@ -31,8 +31,17 @@ def show(v: Any) -> str:
     return (text[:60] + "...") if len(text) > 63 else text
 
 
+def _tokens(word: str) -> list[str]:
+    """The parts of a name: runs of letters and runs of digits (``imf1_max`` -> imf, 1, max)."""
+    return sorted(re.findall(r"[a-z]+|[0-9]+", word.lower()))
+
+
 def closest(word: str, choices: tuple[str, ...] | list[str]) -> str | None:
-    """The choice a misspelt ``word`` most likely meant, or None."""
+    """The choice a misspelt ``word`` most likely meant, or None: one made of the same parts in another order
+    (``imf_max1`` -> ``imf1_max``), else the most similar spelling."""
+    same_parts = [c for c in choices if c != word and _tokens(c) == _tokens(word)]
+    if len(same_parts) == 1:
+        return same_parts[0]
     close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
     return close[0] if close else None
 
@@ -77,7 +86,7 @@ class Text(ValueType):
             bad(key, f"{v!r} is not allowed", (f"did you mean {near!r}? " if near else "") + "one of "
                 + ", ".join(repr(c) for c in self.choices))
             return INVALID
-        if self.pattern is not None and not self.pattern.match(v):
+        if self.pattern is not None and not self.pattern.fullmatch(v):  # fullmatch: '$' would accept "x\n"
             bad(key, self.invalid.format(value=v), self.hint)
             return INVALID
         return v
@@ -202,10 +211,28 @@ class Table(ValueType):
         if not isinstance(v, dict):
             bad(key, f"must be a table ([{key}]); got {type(v).__name__}", "")
             return INVALID
-        return v
+        wrong = [(k, x) for k, x in _leaves(key, v) if not isinstance(x, (str, int, float, bool))]
+        for where, x in wrong:  # TOML dates and times: the archive records the table as JSON, which has none
+            bad(where, f"must be a string, number or boolean (or a list or table of them); got the TOML "
+                       f"{type(x).__name__} {show(x)}", "write it as a string, e.g. \"2024-05-27\"")
+        return INVALID if wrong else v
 
     def json_schema(self) -> dict[str, Any]:
         return {"type": "object"}
+
+
+def _leaves(key: str, v: Any) -> list[tuple[str, Any]]:
+    """(dotted key, value) of every value inside nested tables and lists (iteratively)."""
+    out, stack = [], [(key, v)]
+    while stack:
+        k, x = stack.pop()
+        if isinstance(x, dict):
+            stack.extend((f"{k}.{name}", y) for name, y in x.items())
+        elif isinstance(x, list):
+            stack.extend((f"{k}[{j}]", y) for j, y in enumerate(x))
+        else:
+            out.append((k, x))
+    return sorted(out)
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ needed, and the caller's pyplot backend and figure list are left alone.
 from __future__ import annotations
 
 import contextlib
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +24,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from ...errors import ArchiveCorrupt
 from ...status import Status
+
+#: A figure's file name: letters, digits, '_', '-', '.', not starting with '.' (so never a path)
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,200}")
 
 __all__ = ["STYLE", "COLORS", "STATUS_COLORS", "PNG_DPI", "RASTER_POINTS", "style", "new_figure", "agg_figure",
            "FigureRecord", "FigureSet", "axes_labels", "log_axis", "errorbar"]
@@ -134,6 +139,9 @@ class FigureSet:
         """
         if any(r.name == name for r in self.records):
             raise ValueError(f"figure name {name!r} used twice in one report")
+        if not _SAFE_NAME.fullmatch(name):  # names carry output names from the archive: never a path
+            raise ArchiveCorrupt(f"figure name {name!r} is not a file name (an output or factor name of the archive "
+                                 "was edited?); nothing is written outside the report folder")
         title = fig.get_suptitle() or ""
         labels = axes_labels(fig)
         if not title and len(labels) == 1:
