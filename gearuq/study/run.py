@@ -255,7 +255,7 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str, worker
     except KeyboardInterrupt:
         progress.message(f"\ninterrupted; the archive is consistent: continue with --resume ({path})")
         run_record.update({"end": now(), "evaluated": evaluated, "interrupted": True})
-        arch.put_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record]}, remove=("run_in_progress",))
+        arch.put_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record], "run_in_progress": {}})
         raise
     timing["analysis"] = time.perf_counter() - t_an
     status = arch.read("status")
@@ -264,8 +264,8 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str, worker
                        "timing": {k: round(v, 4) for k, v in timing.items()},
                        **{f"n_{k}": v for k, v in counts.items()}})
     runs = list(arch.attrs.get("runs", [])) + [run_record]
-    arch.put_attrs({"runs": runs, "finished": now(), "status_counts": counts, "versions_last_run": versions()},
-                   remove=("run_in_progress",))
+    arch.put_attrs({"runs": runs, "finished": now(), "status_counts": counts, "versions_last_run": versions(),
+                    "run_in_progress": {}})
     checkpoints.reached("run_end", path)
     return RunSummary(path, counts, evaluated, summary_notes, time.perf_counter() - t_start)
 
