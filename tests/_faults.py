@@ -8,7 +8,7 @@
   chunk or a metadata document, an ``os.rename``/``os.replace``, a tree removal) after it reached the point
   ``GEARUQ_FAULT_ARM`` (default ``analysis``); ``GEARUQ_FAULT_SIGNAL=INT`` sends SIGINT (Ctrl-C) instead of
   SIGKILL; ``GEARUQ_FAULT_MID=1`` first leaves the half-written temporary file a kill during a put leaves;
-* ``GEARUQ_FAULT_COUNT=FILE``: written at exit: the number of write steps seen after the arm point;
+* ``GEARUQ_FAULT_COUNT=FILE``: written at exit: one line ``WHAT TARGET`` per write step seen after the arm point;
 * ``GEARUQ_FAULT_MARK=FILE``: written just before a kill: ``POINT:N STATE`` (``write:K STATE WHAT`` for writes);
 * ``GEARUQ_FAULT_TRACE=FILE``: one line ``TIME POINT STATE`` per point reached (TIME: ``time.monotonic()``, one
   clock for every process), appended as it happens, so that a test that freezes the process (SIGSTOP) reads the
@@ -111,12 +111,15 @@ class WriteSteps:
         self.state = START_UP
         self.seen = 0
         self.fired = False
+        self.steps: list[str] = []  # "what target" of every step seen (for GEARUQ_FAULT_COUNT)
         self._install()
 
     def step(self, what: str, target: object) -> None:
         if not self.armed or self.fired:
             return
         self.seen += 1
+        if self.count_file:
+            self.steps.append(f"{what} {target}")
         if self.seen != self.k:
             return
         self.fired = True
@@ -156,7 +159,7 @@ class WriteSteps:
         local._put = counted_put  # type: ignore[assignment]
         os.rename, os.replace, shutil.rmtree = counted_rename, counted_replace, counted_rmtree  # type: ignore
         if self.count_file:
-            atexit.register(lambda: Path(self.count_file).write_text(str(self.seen)))  # type: ignore[arg-type]
+            atexit.register(lambda: Path(self.count_file).write_text("\n".join(self.steps) + "\n"))  # type: ignore
 
 
 if __name__ == "__main__":

@@ -421,7 +421,9 @@ class Archive:
         import zarr
 
         store = zarr.storage.LocalStore(self.path, read_only=True)
-        ds = xr.open_zarr(store, consolidated=False, zarr_format=3)
+        with warnings.catch_warnings():  # zarr's temporary file of a killed put: the next writer removes it
+            warnings.filterwarnings("ignore", message=r"Object at .*\.partial is not recognized")
+            ds = xr.open_zarr(store, consolidated=False, zarr_format=3)
         out = xr.Dataset({k: ds[k].variable for k in layout_order(ds.data_vars, ds.attrs)},
                          coords={k: ds.coords[k].variable for k in _coord_order(ds.coords)}, attrs=ds.attrs)
         out.encoding = dict(ds.encoding)

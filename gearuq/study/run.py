@@ -148,7 +148,7 @@ def execute_study(study: Study | str | Path, *, out: str | Path = "results", sch
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         with writer_lock(path) as taken_over:
-            if taken_over:
+            if taken_over and not quiet:
                 warn(f"note: {taken_over}")
             return _execute(study, path, t_start, scheduler=sched, workers=workers,
                             resume=resume or resume_or_start, extend=extend, force=force, quiet=quiet,
@@ -255,7 +255,8 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str, worker
     except KeyboardInterrupt:
         progress.message(f"\ninterrupted; the archive is consistent: continue with --resume ({path})")
         run_record.update({"end": now(), "evaluated": evaluated, "interrupted": True})
-        arch.put_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record], "run_in_progress": {}})
+        # run_in_progress stays: the run was cut off, its analysis and counts are not written (verify says so)
+        arch.put_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record]})
         raise
     timing["analysis"] = time.perf_counter() - t_an
     status = arch.read("status")
