@@ -453,9 +453,7 @@ def run_chunks(model: Model, tasks: Sequence[Task], *, scheduler: str, workers: 
                          "distributed.worker.profile.enabled": False})
     with dask.config.set(settings):
         if scheduler == "local":
-            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0",  # any free port: never collides with another cluster
-                                   silence_logs=logging.ERROR, memory_limit=0, death_timeout=15)
+            cluster = _start_local(LocalCluster, n_workers)
             client = Client(cluster, timeout=f"{patience.connect}s", set_as_default=False)
         else:
             try:
@@ -476,6 +474,21 @@ def run_chunks(model: Model, tasks: Sequence[Task], *, scheduler: str, workers: 
             yield from loop.run()
         finally:
             _close(client, cluster, patience)
+
+
+def _start_local(local_cluster: Any, n_workers: int, attempts: int = 3) -> Any:
+    """A LocalCluster of ``n_workers`` single-threaded worker processes; started again when a worker dies while it
+    starts (its nanny then fails); :class:`SchedulerError` after ``attempts`` failures."""
+    for attempt in range(1, attempts + 1):
+        try:
+            return local_cluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                 dashboard_address=":0",  # any free port: never collides with another cluster
+                                 silence_logs=logging.ERROR, memory_limit=0, death_timeout=15)
+        except (RuntimeError, OSError, TimeoutError) as err:
+            if attempt == attempts:
+                raise SchedulerError(f"could not start the local Dask cluster of {n_workers} workers "
+                                     f"({attempts} attempts; last: {type(err).__name__}: {err})") from None
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def _close(client: Any, cluster: Any, patience: Patience) -> None:
