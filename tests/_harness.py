@@ -65,7 +65,12 @@ def snapshot(archive: Path) -> dict[str, str]:
     for f in sorted(p for p in archive.rglob("*") if p.is_file()):
         rel = str(f.relative_to(archive))
         if rel == "zarr.json":
-            doc = json.loads(f.read_text())
+            try:
+                doc = json.loads(f.read_text())
+                assert isinstance(doc.get("attributes"), dict)
+            except (ValueError, AssertionError):  # damaged: compared as bytes
+                out[rel] = hashlib.sha256(f.read_bytes()).hexdigest()
+                continue
             doc["attributes"] = {k: v for k, v in doc["attributes"].items() if k not in VOLATILE}
             if isinstance(doc["attributes"].get("extensions"), list):  # when each extension was made
                 doc["attributes"]["extensions"] = [{k: v for k, v in e.items() if k != "at"}

@@ -75,10 +75,13 @@ def export(path: Path, fmt: str, out: Path | None = None) -> list[Path]:
         raise ValueError(f"format must be 'netcdf' or 'csv'; got {fmt!r}")
     try:
         ds = arch.dataset().load()
-    except Exception as err:  # noqa: BLE001 - a damaged chunk or metadata document: say so, in one line
-        first_line = str(err).splitlines()[0] if str(err) else ""
-        raise ArchiveCorrupt(f"{path} cannot be read ({type(err).__name__}: {first_line}); `python -m gearuq verify "
-                             f"{path}` says what is damaged") from None
+    except Exception as err:  # a damaged chunk or metadata document: say what verify finds (exit 4)
+        from .verify import damage
+
+        found = damage(path, err)
+        if found is None:
+            raise
+        raise found from None
     out.mkdir(parents=True, exist_ok=True)
     if fmt == "netcdf":
         target = _inside(out, f"{name}.nc")

@@ -9,7 +9,7 @@ from typing import TextIO
 import numpy as np
 
 from .archive import ANALYSIS_STATE, Archive
-from .errors import display_key
+from .errors import ArchiveError, display_key
 from .factors import factor_inputs
 from .status import Status, status_counts
 
@@ -110,7 +110,18 @@ def summary_lines(path: Path) -> list[str]:
 
 
 def show(path: Path, stream: TextIO) -> None:
-    for line in summary_lines(Path(path)):
+    try:
+        lines = summary_lines(Path(path))
+    except ArchiveError:
+        raise
+    except Exception as err:  # a damaged archive can raise anything: say what verify finds (exit 4)
+        from .verify import damage
+
+        found = damage(path, err)
+        if found is None:
+            raise
+        raise found from None
+    for line in lines:
         print(line, file=stream)
     print(f"(not verified: `python -m gearuq verify {path}` checks every hash, the design and the indices)",
           file=stream)

@@ -51,7 +51,7 @@ if TYPE_CHECKING:
 
     from .schema import Study
 
-__all__ = ["Mismatch", "verify_archive", "verify_kept", "VerifyReport"]
+__all__ = ["Mismatch", "verify_archive", "verify_kept", "VerifyReport", "damage", "iter_lines"]
 
 
 @dataclass(frozen=True)
@@ -559,12 +559,33 @@ def verify_archive(path: str | Path) -> VerifyReport:
 
 def verify_kept(arch: Archive) -> list[Mismatch]:
     """What ``run --resume`` and ``--extend`` check before they use an archive: its structure, every chunk's hashes,
-    the design and the status codes (not the provenance, not the analysis: the run writes them again)."""
+    the design, the status codes, and, when the last run completed, the stored analysis against the analysis of the
+    stored outputs by the stored study (so that a value edited together with its hash is not analysed again as if
+    it were sound). Not the provenance: the run records its own."""
     checker = _checker(arch.path)
     if isinstance(checker, VerifyReport):
         return checker.mismatches
     checker.run(full=False)
+    if not checker.mismatches:
+        checker.guarded("(analysis)", checker.analysis)
     return checker.mismatches
+
+
+def damage(path: str | Path, err: BaseException) -> ArchiveCorrupt | None:
+    """Why reading the archive at ``path`` raised ``err``, when the archive is damaged (its first mismatches, as an
+    :class:`ArchiveCorrupt` to raise); None when verify finds nothing wrong (``err`` is then a real error)."""
+    try:
+        report = verify_archive(path)
+    except ArchiveError as not_an_archive:
+        return ArchiveCorrupt(str(not_an_archive))
+    except Exception:  # noqa: BLE001 - verify itself failed: report the original error
+        return None
+    if report.ok:
+        return None
+    shown = "; ".join(str(m) for m in report.mismatches[:3])
+    more = f" ({len(report.mismatches)} mismatches in all: `python -m gearuq verify {path}`)" \
+        if len(report.mismatches) > 3 else ""
+    return ArchiveCorrupt(f"{path} is damaged ({type(err).__name__} while reading it): {shown}{more}")
 
 
 def iter_lines(report: VerifyReport) -> Iterator[str]:

@@ -70,7 +70,8 @@ def test_every_problem_at_once_with_keys_and_suggestions():
     text = text.replace("[inputs.D]", "[inputs.D]\nbounds_ = 1\n")
     err = problems(text)
     msg = str(err)
-    assert "[study.design] 'sobl' is not allowed; did you mean 'sobol'? (allowed: one of 'sobol', 'grid', 'lhs', 'morris', 'mc')" in msg
+    assert ("[study.design] 'sobl' is not allowed; did you mean 'sobol'? (allowed: one of 'sobol', 'grid', 'lhs', "
+            "'morris', 'mc')") in msg
     assert "[inputs.D.bounds_] unknown key; did you mean 'bounds'?" in msg
     assert "[outputs.nams] unknown key; did you mean 'names'?" in msg
     assert msg.startswith("s.toml: ")

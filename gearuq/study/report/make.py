@@ -36,6 +36,22 @@ FIGURES_DIR = "figures"
 
 
 def make_report(archive: Path, out: Path | None = None, *, quiet: bool = False) -> Path:
+    """Write the report of `archive` into `out` (default: `report/NAME/` beside the archive `NAME.zarr`); a
+    damaged archive raises :class:`~gearuq.study.errors.ArchiveCorrupt` with what ``verify`` finds."""
+    try:
+        return _make_report(archive, out, quiet=quiet)
+    except ArchiveError:
+        raise
+    except Exception as err:
+        from ..verify import damage
+
+        found = damage(archive, err)
+        if found is None:
+            raise
+        raise found from None
+
+
+def _make_report(archive: Path, out: Path | None = None, *, quiet: bool = False) -> Path:
     """Write the report of `archive` into `out` (default: `report/NAME/` beside the archive `NAME.zarr`).
 
     Parameters
