@@ -329,6 +329,10 @@ def _pilot(text: str) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    for i, arg in enumerate(argv):
+        if "\x00" in arg:  # no path, name or number holds one; the operating system refuses it in paths
+            print(f"gearuq: argument {i + 1} ({arg!r}) contains a NUL character", file=sys.stderr)
+            return EXIT_BAD_INPUT
     parser = build_parser()
     args = parser.parse_args(argv)  # exits with status 2 on bad arguments
     args._argv = argv

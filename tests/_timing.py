@@ -37,3 +37,17 @@ def pace() -> float:
 def bound(paces: float) -> float:
     """A wall-clock limit [s] of ``paces`` paces."""
     return paces * pace()
+
+
+def cpu_speed() -> float:
+    """CPU seconds of a fixed numpy kernel (the fastest of five): how fast this machine computes right now. On a
+    shared machine this changes from one second to the next; a test comparing timings divides by it."""
+    import numpy as np
+
+    grid = np.linspace(0.0, 1.0, 200_000)
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.process_time()
+        float(np.sin(grid * 1.1).sum() + np.sin(grid * 1.3).sum())
+        best = min(best, time.process_time() - t0)
+    return best

@@ -5,8 +5,11 @@ model's description of its outputs; the wall time from a timed pilot of the
 study's own design, evaluated here, in this process. The pilot is a batch of
 samples spread over a small design of the same study (never the whole design,
 whatever its size), timed again and again after one warm-up call that loads or
-compiles the kernels: the estimate is the median batch, so one busy moment of
-the machine does not move it. The gear chain is always piloted; a user model
+compiles the kernels: the estimate is the fastest batch, each batch timed by
+its CPU time (or its wall time, when shorter), so that neither a busy moment
+nor other processes sharing the machine move it (on a shared machine the other
+batches are slowed by what else runs): it is the cost on a core of its own, and
+a run on a busy machine takes longer than the estimate. The gear chain is always piloted; a user model
 (``[model] entry``) only when asked (``--pilot``), because piloting runs its code.
 """
 
@@ -14,7 +17,6 @@ from __future__ import annotations
 
 import math
 import os
-import statistics
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,7 +35,7 @@ STARTUP_S = 2.0  # interpreter, imports, design
 CLUSTER_S = 2.5  # LocalCluster start and warm-up of the workers
 PARALLEL_EFFICIENCY = 0.9
 PILOT_SECONDS = 2.0  # timed batches until about this long (at least MIN_BATCHES of them)
-BATCH_SECONDS = 0.4  # the length of one timed batch, when the pilot's size is not given
+BATCH_SECONDS = 1.0  # the longest timed batch, when the pilot's size is not given
 MIN_BATCHES, MAX_BATCHES = 5, 40
 PILOT_DESIGN_ROWS = 256  # the small design the pilot samples are spread over
 
@@ -62,7 +64,7 @@ class Plan:
                f"scheduler        {self.scheduler}, {self.workers} worker(s)"]
         if self.pilot_samples:
             out += [f"pilot batch      {self.pilot_samples} samples of the design, timed {self.batches} times: "
-                    f"{1e3 * self.per_sample_s:.2f} ms per sample on one core (median; first call, loading or "
+                    f"{1e3 * self.per_sample_s:.2f} ms per sample on one core (fastest batch; first call, loading or "
                     f"compiling kernels: {self.first_call_s:.1f} s)",
                     f"estimated time   {self.wall_s:.0f} s end to end (evaluation {self.evaluation_s:.0f} s, analysis "
                     f"{self.analysis_s:.0f} s, start-up{' and cluster' if self.scheduler == 'local' else ''} "
@@ -116,7 +118,7 @@ def plan_study(study: Study, *, pilot: int | None = None, workers: int | None = 
     or the number of samples per timed batch. A scheduler address is checked (connected to) as ``run`` does.
     """
     warnings: list[str] = []
-    sched = scheduler or study.execution.scheduler
+    sched = scheduler if scheduler is not None else study.execution.scheduler
     if workers is not None and not 1 <= workers <= MAX_WORKERS:
         raise UsageError(f"--workers {workers}: must be from 1 to {MAX_WORKERS}")
     if sched not in SCHEDULER_WORDS:
@@ -151,10 +153,10 @@ def plan_study(study: Study, *, pilot: int | None = None, workers: int | None = 
 
 
 def _pilot(study: Study, model: Any, size: int) -> tuple[float, float, int, int]:
-    """(first call [s], median seconds per sample, samples per batch, batches timed).
+    """(first call [s], seconds per sample of the fastest batch, samples per batch, batches timed).
 
-    ``size`` 0: batches of about :data:`BATCH_SECONDS`, at most a chunk (the run evaluates chunks, and the time per
-    sample depends on the batch), found from a probe batch of a few samples."""
+    ``size`` 0: batches of a chunk (the run evaluates chunks, and the time per sample depends on the batch), or of
+    the largest power of two that takes at most :data:`BATCH_SECONDS` (from a probe batch of a few samples)."""
     rows = max(size, min(study.execution.chunk_size, PILOT_DESIGN_ROWS))
     design, spread = pilot_design(study, rows)
 
@@ -178,11 +180,19 @@ def _pilot(study: Study, model: Any, size: int) -> tuple[float, float, int, int]
         t0 = time.perf_counter()
         model.evaluate(inputs_of(probe))
         each = max((time.perf_counter() - t0) / len(probe), 1e-7)
-        take = spread_over(max(len(probe), min(len(spread), int(BATCH_SECONDS / each))))
+        # a chunk, when one takes at most BATCH_SECONDS: the time per sample depends on the batch's size, so the
+        # size must not follow the probe's noise (a power of two below that time otherwise)
+        if each * len(spread) <= 4 * BATCH_SECONDS:  # far from the probe's noise: the whole chunk
+            take = spread
+        else:
+            fits = max(len(probe), int(BATCH_SECONDS / each))
+            take = spread_over(1 << (fits.bit_length() - 1))
     times: list[float] = []
     started = time.perf_counter()
     while len(times) < MIN_BATCHES or (time.perf_counter() - started < PILOT_SECONDS and len(times) < MAX_BATCHES):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         model.evaluate(inputs_of(take))
-        times.append(time.perf_counter() - t0)
-    return first, statistics.median(times) / len(take), len(take), len(times)
+        # the batch's cost on one core: its CPU time (what other processes take of the machine meanwhile does not
+        # count), or its wall time when that is shorter (a model that computes on several threads)
+        times.append(min(time.perf_counter() - t0, time.process_time() - c0))
+    return first, min(times) / len(take), len(take), len(times)

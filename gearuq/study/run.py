@@ -128,14 +128,17 @@ def execute_study(study: Study | str | Path, *, out: str | Path = "results", sch
     if not isinstance(study, Study):
         study = load_study(study)
     warn = Progress(0, False, stream).message
-    sched = scheduler or study.execution.scheduler
-    check_workers(workers or study.execution.workers, sched, warn)
+    sched = scheduler if scheduler is not None else study.execution.scheduler
+    check_workers(workers if workers is not None else study.execution.workers, sched, warn)
     if sched not in SCHEDULER_WORDS:
         sched = check_scheduler(sched, Patience.from_environment().connect)
     path = archive_path(study, out)
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out {out}: is a file, not a folder")
+    for folder in (out_dir.resolve(), *out_dir.resolve().parents):
+        if (folder / "zarr.json").is_file():
+            raise UsageError(f"--out {out} is inside the archive {folder}; archives are never written into")
     if not path.exists():
         if resume and not resume_or_start:
             raise UsageError(f"--resume: there is no archive to resume at {path} (check --out and [study] name; "

@@ -148,7 +148,8 @@ def check_scheduler(address: str, timeout: float = 5.0) -> str:
         raise SchedulerError(f"{where}: cannot connect to {host}:{port} ({err.strerror or err})") from None
     normalised = f"tcp://{host}:{port}" if ":" not in host else f"tcp://[{host}]:{port}"
     try:
-        identity = asyncio.run(asyncio.wait_for(_identity(normalised, timeout), timeout + 1.0))
+        answer = min(timeout, 3.0)  # a scheduler answers in milliseconds once connected
+        identity = asyncio.run(asyncio.wait_for(_identity(normalised, answer), answer))
     except BaseException as err:  # noqa: BLE001 - a non-Dask service makes the comm raise anything (MemoryError seen)
         if isinstance(err, KeyboardInterrupt):
             raise

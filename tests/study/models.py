@@ -66,3 +66,18 @@ def interrupted_on_second_call(inputs):
     if _CALLS == 2:
         raise KeyboardInterrupt
     return {"y": 2.0 * inputs["x1"] + inputs["x2"]}
+
+
+def busy(inputs):
+    """A fixed amount of numpy work per sample (about 2 ms): a model whose cost a pilot can measure."""
+    x = inputs["x1"]
+    grid = np.linspace(0.0, 1.0, 1000)
+    y = np.zeros_like(x)
+    for k in range(150):  # small temporaries: the cost is arithmetic, not memory traffic
+        y += np.sin(np.outer(x + k, grid)).sum(axis=1) / grid.size
+    return {"y": y + inputs["x2"], "z": y * x}
+
+
+def fails_with_escapes(inputs):
+    """Raises with terminal escape sequences in its message (a model's error text is not to be trusted)."""
+    raise RuntimeError("\x1b[31mred\x1b[0m and a bell\x07 from the model")
