@@ -106,8 +106,10 @@ def copy_archive(src: Path, dst: Path) -> Path:
 
 
 def spread(items: list[int], n: int) -> list[int]:
-    """About ``n`` items spread over ``items``, first and last included."""
+    """About ``n`` items spread over ``items``, first and last included (the middle one when ``n`` is 1)."""
     if len(items) <= n:
         return list(items)
+    if n == 1:
+        return [items[len(items) // 2]]
     step = (len(items) - 1) / (n - 1)
     return sorted({items[round(i * step)] for i in range(n)})

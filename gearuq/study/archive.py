@@ -421,8 +421,10 @@ class Archive:
         import zarr
 
         store = zarr.storage.LocalStore(self.path, read_only=True)
-        with warnings.catch_warnings():  # zarr's temporary file of a killed put: the next writer removes it
-            warnings.filterwarnings("ignore", message=r"Object at .*\.partial is not recognized")
+        with warnings.catch_warnings():  # what a killed writer left (zarr's temporary files, the writer's private
+            # folders): not part of the dataset, and the next writer removes it
+            warnings.filterwarnings("ignore", message=r"Object at (.*\.partial|\.gearuq-staging|\.gearuq-trash) is "
+                                                      r"not recognized")
             ds = xr.open_zarr(store, consolidated=False, zarr_format=3)
         out = xr.Dataset({k: ds[k].variable for k in layout_order(ds.data_vars, ds.attrs)},
                          coords={k: ds.coords[k].variable for k in _coord_order(ds.coords)}, attrs=ds.attrs)

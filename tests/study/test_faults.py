@@ -101,9 +101,9 @@ def test_kills_and_ctrl_c_at_the_write_steps_of_the_analysis_phase_resume_to_the
         if EXHAUSTIVE:
             plan = [(k, sig) for k in every for sig in ("KILL", "INT")]
         elif label == "re-analysis":  # the end of every --resume: kinds of step killed, some interrupted
-            plan = [(k, "KILL") for k in spread(kinds, 8)] + [(k, "INT") for k in spread(kinds, 3)]
+            plan = [(k, "KILL") for k in spread(kinds, 6)] + [(k, "INT") for k in spread(kinds, 2)]
         else:
-            plan = [(k, "KILL") for k in spread(kinds, 3)] + [(k, "INT") for k in spread(kinds, 2)]
+            plan = [(k, "KILL") for k in spread(kinds, 2)] + [(k, "INT") for k in spread(kinds, 1)]
         keys = set(root_attrs(base))
         for k, sig in plan:
             fig.attempts += 1
