@@ -192,8 +192,9 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str, worker
         kept = verify_kept(arch)
         if kept:
             shown = "; ".join(str(m) for m in kept[:3]) + (f"; ... ({len(kept)} in all)" if len(kept) > 3 else "")
-            raise ArchiveCorrupt(f"{path}: what the archive keeps does not match its hashes, so it is not resumed: "
-                                 f"{shown}. `python -m gearuq verify {path}` lists everything; --force starts over")
+            raise ArchiveCorrupt(f"{path} is damaged (what it keeps does not match its hashes, its design or its "
+                                 f"analysis), so it is not used: {shown}. `python -m gearuq verify {path}` lists "
+                                 "everything; --force starts over")
         arch.put_attrs(marker)
         attrs = arch.attrs
         current = int(attrs.get("samples") or study.samples or 0)

@@ -67,9 +67,9 @@ def _kill_at_random(args, env, trace: Path, delay: float, limit: float) -> tuple
     """Start a run, wait until its archive is open (so that the kill never lands in the interpreter's start-up),
     wait ``delay`` more, freeze it (SIGSTOP), read the archive's state from its trace, and kill it (SIGKILL).
 
-    A run frozen during its analysis is let go: random kills there would land in the window in which the analysis
-    write leaves the archive without attributes (issue 16); the named points of the analysis phase cover that
-    state. Returns (exit status, state at the kill or None)."""
+    A kill may land in the analysis phase too: its metadata is complete at every instant (tests/study/test_faults.py
+    kills at each of its write steps). A run frozen once it is done is let go. Returns (exit status, state at the
+    kill or None)."""
     proc = subprocess.Popen(args, env={**env, "GEARUQ_FAULT_TRACE": str(trace)}, cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.monotonic()
@@ -81,7 +81,7 @@ def _kill_at_random(args, env, trace: Path, delay: float, limit: float) -> tuple
         return proc.wait(), None
     proc.send_signal(signal.SIGSTOP)
     state = _faults.last_state(trace)
-    if state in ("during analysis", "done"):
+    if state == "done":
         proc.send_signal(signal.SIGCONT)
         return proc.wait(timeout=limit), None
     proc.send_signal(signal.SIGKILL)

@@ -226,9 +226,9 @@ def test_export_and_report_never_write_outside_their_destination(pristine, tmp_p
     assert main(["export", str(work), "--format", "netcdf", "--out", str(tmp_path / "a" / "b" / "out")]) == 4
     assert "study_name '../../x' is not a study name" in capsys.readouterr().err
     assert _files_outside(tmp_path, tmp_path / "a" / "b" / "out") == before
-    from gearuq.study.report.figures.style import FigureSet
-
     import matplotlib.pyplot as plt
+
+    from gearuq.study.report.figures.style import FigureSet
 
     figs = FigureSet(tmp_path / "fig")
     fig, ax = plt.subplots()
