@@ -135,8 +135,8 @@ class Archive:
         described = model.parameters(tuple(i.name for i in study.inputs))
         for spec in study.inputs:
             attrs = {"units": described[spec.name].units, "long_name": described[spec.name].long_name,
-                     "distribution": spec.distribution.describe() if spec.distribution else "grid values",
-                     "group": spec.group or ""}
+                     "distribution": spec.distribution_text, "group": spec.group or "",
+                     "dependence": spec.dependence}
             data[spec.name] = (("sample",), design.values[spec.name], attrs)
         data["design_unit"] = (("sample", "input"), design.unit,
                                {"long_name": "unit-cube coordinates of the design (before the inverse CDFs)",
@@ -402,7 +402,8 @@ def _provenance(study: Study, model: Model, n: int, command: str) -> dict[str, A
         "model_options": about["model_options"],
         "inputs": [i.name for i in study.inputs],
         "factors": list(study.factors),
-        "groups": list(study.groups) if study.groups else [],
+        "groups": study.factor_inputs,
+        "joint_distributions": {g: j.provenance() for g, j in study.joints.items()},
         "outputs": list(model.outputs()),
         "analysed_outputs": list(study.outputs),
         "n_samples": n,

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Distribution", "DISTRIBUTIONS", "make_distribution"]
+__all__ = ["Distribution", "DISTRIBUTIONS", "make_distribution", "JOINTS", "GaussianCopula", "Table2Roughness",
+           "JointDistribution", "normal_from_rank_correlation"]
 
 # Keys each distribution takes (required, optional), and a description for the docs.
 DISTRIBUTIONS: dict[str, dict[str, Any]] = {
@@ -121,3 +122,153 @@ def _fmt(v: Any) -> str:
 def make_distribution(kind: str, params: dict[str, Any]) -> Distribution:
     """A :class:`Distribution` from already validated parameters."""
     return Distribution(kind, dict(params))
+
+
+# -- joint distributions of one group's inputs ---------------------------------------------------------------------
+#
+# A group's inputs may be dependent on each other, never on another group's: the Saltelli scheme swaps a group's
+# unit-cube columns together, so a row's block of a group is always one draw of the group's joint distribution,
+# and the grouped Sobol' indices keep their meaning (the groups are independent of each other). Each joint
+# distribution maps the group's block of independent unit-cube columns to its inputs' values, row by row.
+
+JOINTS = ("gaussian_copula", "table2")
+
+
+def normal_from_rank_correlation(rank: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The correlation of the Gaussian copula whose Spearman rank correlation is ``rank``: 2 sin(pi r / 6).
+
+    Pearson (1907); the rank correlation does not depend on the marginals, so it is what one measures on data.
+    """
+    out = 2.0 * np.sin(np.pi * np.asarray(rank, dtype=float) / 6.0)
+    np.fill_diagonal(out, 1.0)
+    return out
+
+
+@dataclass(frozen=True)
+class GaussianCopula:
+    """A Gaussian copula over a group's inputs, each with its own marginal (as an independent input would have).
+
+    u (the group's independent unit-cube columns) -> z = Phi^-1(u) -> z L^T (L: Cholesky factor of the normal
+    correlation) -> Phi -> each marginal's inverse CDF. The declared correlation is Spearman's rank correlation;
+    the normal correlation follows from it (:func:`normal_from_rank_correlation`).
+    """
+
+    group: str
+    inputs: tuple[str, ...]  # the order of the matrix
+    marginals: tuple[Distribution, ...]
+    rank_correlation: tuple[tuple[float, ...], ...]
+    description: str = ""
+    kind: str = "gaussian_copula"
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        return self.inputs
+
+    @property
+    def latent(self) -> tuple[str, ...]:
+        return ()
+
+    @property
+    def normal_correlation(self) -> NDArray[np.float64]:
+        return normal_from_rank_correlation(np.array(self.rank_correlation, dtype=float))
+
+    def values(self, unit: dict[str, NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
+        """Each member's values for its unit-cube column (every row one joint draw)."""
+        from scipy import stats
+
+        u = np.column_stack([np.clip(np.asarray(unit[n], dtype=float), _U_EPS, 1.0 - _U_EPS) for n in self.inputs])
+        chol = np.linalg.cholesky(self.normal_correlation)
+        correlated = stats.norm.cdf(stats.norm.ppf(u) @ chol.T)
+        return {n: m.ppf(correlated[:, j]) for j, (n, m) in enumerate(zip(self.inputs, self.marginals, strict=True))}
+
+    def dependence(self, name: str) -> str:
+        """How input ``name`` depends on the others, in words (the archive's ``dependence`` attribute)."""
+        j = self.inputs.index(name)
+        others = ", ".join(f"{o} {self.rank_correlation[j][k]:+.3g}" for k, o in enumerate(self.inputs) if k != j)
+        return f"Gaussian copula of group {self.group!r}: rank correlation with {others}"
+
+    def describe(self) -> str:
+        return (f"Gaussian copula over {', '.join(self.inputs)} (rank correlation "
+                f"{_fmt([list(r) for r in self.rank_correlation])})")
+
+    def provenance(self) -> dict[str, Any]:
+        return {"joint": self.kind, "description": self.description, "inputs": list(self.inputs),
+                "marginals": {n: m.describe() for n, m in zip(self.inputs, self.marginals, strict=True)},
+                "rank_correlation": [list(r) for r in self.rank_correlation],
+                "normal_correlation": self.normal_correlation.round(12).tolist()}
+
+
+@dataclass(frozen=True)
+class Table2Roughness:
+    """Surface roughness as real grades are: Ra from its distribution, D and G from the Table 2 calibration of Ra
+    with a relative scatter about it.
+
+    u_Ra -> Ra = F_Ra^-1(u_Ra); (D_cal, G_cal) = fractal_parameters_from_ra(Ra) (D and log10 G piecewise linear in
+    log10 Ra, exact at Table 2's rows); z_D, z_G standard normal truncated to [-truncate, truncate] from u_D, u_G;
+    D = D_cal (1 + D_scatter z_D), G = G_cal exp(G_scatter z_G). Ra is recorded (the grade of the sample), D and
+    G are what the model receives. With both scatters 0, D and G are the calibration's.
+    """
+
+    group: str
+    ra: Distribution
+    d_scatter: float
+    g_scatter: float
+    truncate: float
+    extrapolate: bool = False
+    description: str = ""
+    kind: str = "table2"
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        return ("Ra", "D", "G")
+
+    @property
+    def latent(self) -> tuple[str, ...]:
+        """Recorded in the archive, not passed to the model (which takes D and G)."""
+        return ("Ra",)
+
+    def _z(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        from scipy import stats
+
+        a = float(stats.norm.cdf(-self.truncate))
+        return np.asarray(stats.norm.ppf(a + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * (1.0 - 2.0 * a)))
+
+    def calibration(self, ra: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        from ..physics.surface import fractal_parameters_from_ra
+
+        return fractal_parameters_from_ra(ra, extrapolate=self.extrapolate)
+
+    def values(self, unit: dict[str, NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
+        ra = self.ra.ppf(unit["Ra"])
+        d_cal, g_cal = self.calibration(ra)
+        return {"Ra": ra, "D": d_cal * (1.0 + self.d_scatter * self._z(unit["D"])),
+                "G": g_cal * np.exp(self.g_scatter * self._z(unit["G"]))}
+
+    def d_range(self) -> tuple[float, float]:
+        """The smallest and largest D the distribution can draw."""
+        lo, hi = self.ra.support()
+        d_cal = self.calibration(np.array([lo, hi]))[0]
+        return (float(d_cal.min()) * (1.0 - self.d_scatter * self.truncate),
+                float(d_cal.max()) * (1.0 + self.d_scatter * self.truncate))
+
+    def dependence(self, name: str) -> str:
+        k = f"{self.truncate:g}"
+        return {"Ra": f"roughness grade of group {self.group!r}: D and G follow it (Table 2 calibration)",
+                "D": f"D = D_cal(Ra) (1 + {self.d_scatter:g} z), z ~ N(0, 1) truncated to +-{k} (Table 2 calibration, "
+                     f"group {self.group!r})",
+                "G": f"G = G_cal(Ra) exp({self.g_scatter:g} z), z ~ N(0, 1) truncated to +-{k} (log-normal scatter "
+                     f"about the Table 2 calibration, group {self.group!r})"}[name]
+
+    def describe(self) -> str:
+        return (f"Table 2 roughness: Ra ~ {self.ra.describe()}, D = D_cal(Ra) (1 + {self.d_scatter:g} z_D), "
+                f"G = G_cal(Ra) exp({self.g_scatter:g} z_G), z truncated to +-{self.truncate:g}")
+
+    def provenance(self) -> dict[str, Any]:
+        return {"joint": self.kind, "description": self.description, "inputs": list(self.members),
+                "latent": list(self.latent),
+                "Ra": self.ra.describe(), "D_scatter": self.d_scatter, "G_scatter": self.g_scatter,
+                "truncate": self.truncate, "ra_extrapolation": self.extrapolate,
+                "calibration": "gearuq.physics.surface.fractal_parameters_from_ra (Table 2)"}
+
+
+JointDistribution = GaussianCopula | Table2Roughness

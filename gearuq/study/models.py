@@ -101,6 +101,7 @@ class GearChainModel:
     config: ModelConfig
     output_names: tuple[str, ...]
     series: tuple[str, ...] = ()
+    latent: tuple[str, ...] = ()  # inputs recorded in the archive but not passed to the chain (Ra of a table2 group)
 
     @property
     def reference(self) -> str:
@@ -148,6 +149,7 @@ class GearChainModel:
         from ..physics.chain import evaluate_chain
 
         n = len(next(iter(inputs.values())))
+        inputs = {k: v for k, v in inputs.items() if k not in self.latent}
         wanted = list(self.output_names)
         if self.tension_invalid and "contact_loss_fraction" not in wanted:
             wanted.append("contact_loss_fraction")
@@ -225,6 +227,7 @@ class EntryPointModel:
 def model_for(study: Study) -> GearChainModel | EntryPointModel:
     """The model a study declares: its ``[model] entry``, or the gear chain with its preset and fixed values."""
     if study.model.entry is None:
-        return GearChainModel(study.model.config(), study.outputs, study.series)
+        return GearChainModel(study.model.config(), study.outputs, study.series,
+                              tuple(i.name for i in study.inputs if i.latent))
     return EntryPointModel(study.model.entry, study.outputs, dict(study.model.options),
                            {i.name: i.description for i in study.inputs})

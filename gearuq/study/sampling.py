@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from .schema import Study
 
-__all__ = ["Design", "build_design", "design_seed", "bootstrap_seed", "sample_seeds", "salib_problem"]
+__all__ = ["Design", "build_design", "design_seed", "bootstrap_seed", "second_opinion_seed", "sample_seeds",
+           "salib_problem"]
 
 _STREAM_DESIGN, _STREAM_BOOTSTRAP, _STREAM_SAMPLE = 0, 1, 2
 
@@ -38,6 +39,11 @@ def design_seed(study: Study) -> int:
 def bootstrap_seed(study: Study) -> int:
     """Seed of the bootstrap of the sensitivity analysis (repeatable, for ``verify``)."""
     return _seed_from(study.seed, _STREAM_BOOTSTRAP)
+
+
+def second_opinion_seed(study: Study) -> int:
+    """Seed of the bootstrap of the second opinion (PAWN or CvM), a stream of its own beside the Sobol' one."""
+    return _seed_from(study.seed, _STREAM_BOOTSTRAP, 1)
 
 
 def sample_seeds(study: Study, index: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -114,16 +120,29 @@ def _unit_design(study: Study) -> tuple[NDArray[np.float64], NDArray[np.int64], 
 
 
 def build_design(study: Study) -> Design:
-    """The study's design in physical units (deterministic for a given study and seed)."""
+    """The study's design in physical units (deterministic for a given study and seed).
+
+    Each varying input has one unit-cube column. An independent input is mapped by its inverse CDF; the inputs of
+    a group with a joint distribution are mapped together, row by row, from the group's block of columns (which the
+    Saltelli scheme swaps as one, so every row holds one joint draw of each group).
+    """
     unit, block, role = _unit_design(study)
     n = unit.shape[0]
+    column = {spec.name: j for j, spec in enumerate(study.varying)}
     values: dict[str, NDArray[np.float64]] = {}
-    j = 0
+    for group, joint in study.joints.items():
+        members = {name: unit[:, column[name]] for name in joint.members}
+        if study.design == "grid":  # the schema refuses joint distributions on a grid
+            raise ValueError(f"group {group!r}: a joint distribution needs a sampled design")
+        values.update(joint.values(members))
     for spec in study.inputs:
         dist = spec.distribution
+        if spec.name in values:
+            continue
         if dist is not None and dist.is_constant:
             values[spec.name] = np.full(n, float(dist.params["value"]))
             continue
+        j = column[spec.name]
         if study.design == "grid":
             levels = np.asarray(spec.values or (), dtype=float)
             idx = np.rint(unit[:, j] * max(len(levels) - 1, 1)).astype(int)
@@ -132,5 +151,4 @@ def build_design(study: Study) -> Design:
             values[spec.name] = dist.ppf(unit[:, j])
         else:  # the schema gives every input of a sampled design a distribution
             raise ValueError(f"input {spec.name!r} has neither a distribution nor grid values")
-        j += 1
-    return Design(unit, values, block, role)
+    return Design(unit, {spec.name: values[spec.name] for spec in study.inputs}, block, role)

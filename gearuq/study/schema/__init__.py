@@ -17,12 +17,21 @@ The reference of every key is ``docs/study-file.md``.
 """
 
 from .keys import DESIGNS, ON_FAILURE, SCHEDULER_WORDS, SECTIONS, Key, Section
-from .load import load_study, parse_study
-from .model import AnalysisSpec, ExecutionSpec, InputSpec, ModelSpec, Study, content_hash, evaluation_count
+from .load import load_study, parse_content, parse_study
+from .model import (
+    AnalysisSpec,
+    ExecutionSpec,
+    InputSpec,
+    ModelSpec,
+    Study,
+    content_hash,
+    evaluation_count,
+    evaluation_hash,
+)
 from .units import UNIT_CONVERSIONS
 
 __all__ = [
     "Study", "InputSpec", "ModelSpec", "ExecutionSpec", "AnalysisSpec", "load_study", "parse_study", "DESIGNS",
     "ON_FAILURE", "SCHEDULER_WORDS", "UNIT_CONVERSIONS", "SECTIONS", "Key", "Section", "content_hash",
-    "evaluation_count",
+    "evaluation_count", "evaluation_hash", "parse_content",
 ]

@@ -16,7 +16,15 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from ...physics.params import ParameterInfo, parameter_table
-from ..distributions import DISTRIBUTIONS, Distribution, make_distribution
+from ..distributions import (
+    DISTRIBUTIONS,
+    Distribution,
+    GaussianCopula,
+    JointDistribution,
+    Table2Roughness,
+    make_distribution,
+    normal_from_rank_correlation,
+)
 from ..errors import Problem, StudyError
 from .keys import IDENT_RE, INVALID, RANDOM_DESIGNS, closest, section, show
 from .model import AnalysisSpec, ExecutionSpec, InputSpec, ModelSpec, Study
@@ -26,6 +34,8 @@ from .units import UNIT_CONVERSIONS
 __all__ = ["build_study"]
 
 T = TypeVar("T", ExecutionSpec, AnalysisSpec)
+#: the smallest eigenvalue a correlation matrix may have and still count as positive definite
+MIN_EIGENVALUE = 1e-10
 
 MODEL_KEYS = section("model").key_names
 #: Table 2's range of Ra [um], the range of a sampled Ra unless ra_extrapolation is set
@@ -308,6 +318,178 @@ class _Rules:
                 "; add bounds = [low, high] to truncate it"
         self.bad(key, f"the support of {what} leaves the physical range of {name}", hint)
 
+    # -- [groups.NAME] ----------------------------------------------------------------------------------------------
+    def groups(self, inputs: list[InputSpec], model: ModelSpec, design: str | None
+               ) -> tuple[list[InputSpec], dict[str, JointDistribution]]:
+        """The joint distributions of the groups that declare one; the inputs with those of a table2 group added."""
+        joints: dict[str, JointDistribution] = {}
+        declared = {i.group for i in inputs if i.group and not i.is_constant}
+        for name, spec in self.structure.named.get("groups", {}).items():
+            key = f"groups.{name}"
+            members = [i for i in inputs if i.group == name]
+            if not members:
+                near = closest(name, sorted(declared))
+                self.bad(key, f"no input declares group = {name!r}",
+                         (f"did you mean {near!r}? " if near else "") + f"add group = {name!r} to its [inputs.NAME]")
+                continue
+            if design == "grid":
+                self.bad(f"{key}.joint", "design 'grid' takes each input's values; a joint distribution needs a "
+                                         "sampled design", "sobol, lhs, morris, mc")
+                continue
+            for i in members:
+                if i.is_constant:
+                    self.bad(f"inputs.{i.name}.distribution", f"a constant input cannot be part of the joint "
+                             f"distribution of group {name!r}", "remove its group, or give it a distribution")
+            kind = _valid(spec, "joint")
+            if kind == "gaussian_copula":
+                joint: JointDistribution | None = self.copula(key, name, spec, members, inputs)
+            elif kind == "table2":
+                joint = self.table2(key, name, spec, members, inputs, model)
+            else:
+                continue
+            if joint is not None:
+                joints[name] = joint
+        out: list[InputSpec] = []
+        for i in inputs:
+            joint = joints.get(i.group or "")
+            if joint is None:
+                out.append(i)
+                continue
+            if isinstance(joint, Table2Roughness):
+                ra = dataclasses.replace(i, dependence=joint.dependence("Ra"), latent=True)
+                out.append(ra)
+                for derived in ("D", "G"):
+                    out.append(InputSpec(derived, self.params[derived].unit, None, None, i.group,
+                                         dependence=joint.dependence(derived)))
+            else:
+                out.append(dataclasses.replace(i, dependence=joint.dependence(i.name)))
+        return out, joints
+
+    def _refuse(self, key: str, spec: Checked, keys: tuple[str, ...], kind: str) -> None:
+        for k in keys:
+            if spec.given(k):
+                self.bad(f"{key}.{k}", f"is not a key of joint = {kind!r}")
+
+    def copula(self, key: str, name: str, spec: Checked, members: list[InputSpec], inputs: list[InputSpec]
+               ) -> GaussianCopula | None:
+        self._refuse(key, spec, ("D_scatter", "G_scatter", "truncate"), "gaussian_copula")
+        by_name = {i.name: i for i in inputs}
+        listed = _valid(spec, "inputs")
+        if not spec.given("inputs"):
+            self.bad(f"{key}.inputs", "missing: the inputs of the copula, in the order of the matrix",
+                     f"inputs = [{', '.join(repr(i.name) for i in members)}]")
+        if listed is None:
+            return None
+        ok = True
+        for j, n in enumerate(listed):
+            other = by_name.get(n)
+            if other is None:
+                near = closest(n, [i.name for i in members])
+                self.bad(f"{key}.inputs[{j}]", f"{n!r} is not an input of the study",
+                         f"did you mean {near!r}?" if near else ", ".join(i.name for i in members))
+                ok = False
+            elif other.group != name:
+                where = f"in group {other.group!r}" if other.group else "a factor of its own (no group)"
+                self.bad(f"{key}.inputs[{j}]", f"{n!r} is {where}, not in {name!r}: dependence between groups is "
+                         "not allowed (the Saltelli scheme swaps each group's columns on their own, so the grouped "
+                         "indices would change meaning)", f"give [inputs.{n}] group = {name!r}, or list only the "
+                         f"inputs of group {name!r}")
+                ok = False
+        if len(set(listed)) != len(listed):
+            self.bad(f"{key}.inputs", "lists an input twice")
+            ok = False
+        missing = [i.name for i in members if i.name not in listed]
+        if missing:
+            self.bad(f"{key}.inputs", f"leaves out {', '.join(missing)} of group {name!r}: the copula covers every "
+                                      "input of the group", f"inputs = [{', '.join(repr(i.name) for i in members)}]")
+            ok = False
+        if len(members) < 2:
+            self.bad(key, f"group {name!r} has one input: a copula needs two or more")
+            ok = False
+        matrix = _valid(spec, "rank_correlation")
+        if not spec.given("rank_correlation"):
+            self.bad(f"{key}.rank_correlation", "missing: the rank correlation matrix of the inputs",
+                     "[[1.0, r], [r, 1.0]]")
+        if matrix is None or not ok:
+            return None
+        if not self.correlation(f"{key}.rank_correlation", matrix, len(listed)):
+            return None
+        marginals = tuple(by_name[n].distribution for n in listed)
+        if any(m is None for m in marginals):
+            return None
+        return GaussianCopula(name, tuple(listed), tuple(m for m in marginals if m is not None),
+                              tuple(tuple(float(x) for x in r) for r in matrix), _valid(spec, "description", ""))
+
+    def correlation(self, key: str, matrix: list[list[float]], n: int) -> bool:
+        """Check a rank correlation matrix; report every problem with its entry."""
+        import numpy as np
+
+        if len(matrix) != n:
+            self.bad(key, f"must be {n} x {n} (one row per input of `inputs`); got {len(matrix)} x {len(matrix)}")
+            return False
+        a = np.array(matrix, dtype=float)
+        good = True
+        for i in range(n):
+            if a[i, i] != 1.0:
+                self.bad(f"{key}[{i}][{i}]", f"the diagonal must be 1; got {show(matrix[i][i])}")
+                good = False
+            for j in range(n):
+                if not -1.0 <= a[i, j] <= 1.0:
+                    self.bad(f"{key}[{i}][{j}]", f"entry {a[i, j]:g} is outside [-1, 1]")
+                    good = False
+                elif j > i and a[i, j] != a[j, i]:
+                    self.bad(f"{key}[{i}][{j}]", f"not symmetric: [{i}][{j}] = {a[i, j]:g} but [{j}][{i}] = "
+                                                 f"{a[j, i]:g}")
+                    good = False
+        if not good:
+            return False
+        for label, m in (("", a), (" after conversion to the normal copula's correlation 2 sin(pi r / 6)",
+                                   normal_from_rank_correlation(a))):
+            smallest = float(np.linalg.eigvalsh(m).min())
+            if smallest <= MIN_EIGENVALUE:
+                self.bad(key, f"is not positive definite{label} (smallest eigenvalue {smallest:.3g})",
+                         "a valid correlation matrix: weaker correlations, or consistent signs")
+                return False
+        return True
+
+    def table2(self, key: str, name: str, spec: Checked, members: list[InputSpec], inputs: list[InputSpec],
+               model: ModelSpec) -> Table2Roughness | None:
+        self._refuse(key, spec, ("inputs", "rank_correlation"), "table2")
+        if not model.is_gear:
+            self.bad(f"{key}.joint", "'table2' is the gear chain's roughness calibration; a user model cannot use it",
+                     "gaussian_copula")
+            return None
+        if [i.name for i in members] != ["Ra"]:
+            self.bad(key, f"joint = 'table2' derives D and G from the roughness grade: group {name!r} must have "
+                          f"exactly one input, Ra; it has {', '.join(i.name for i in members)}",
+                     f"[inputs.Ra] with group = {name!r} and a distribution over Table 2's grades")
+            return None
+        for derived in ("D", "G"):
+            if any(i.name == derived for i in inputs):
+                self.bad(f"inputs.{derived}", f"group {name!r} (joint = 'table2') derives {derived} from Ra: do not "
+                                              "sample it as well", f"remove [inputs.{derived}]")
+            if derived in model.fixed:
+                self.bad(f"model.{derived}", f"group {name!r} (joint = 'table2') derives {derived} from Ra: it "
+                                             "cannot be fixed under [model]", f"remove {derived} from [model]")
+        ra = members[0].distribution
+        if ra is None:
+            return None
+        joint = Table2Roughness(name, ra, float(_valid(spec, "D_scatter", 0.0)), float(_valid(spec, "G_scatter", 0.0)),
+                                float(_valid(spec, "truncate", 3.0)), bool(model.config().settings.ra_extrapolation),
+                                _valid(spec, "description", ""))
+        try:
+            lo, hi = joint.d_range()
+        except ValueError as err:
+            self.bad("inputs.Ra", f"the Table 2 calibration cannot map it: {err}")
+            return None
+        info = self.params["D"]
+        if not (lo > (info.lower or 1.0) and hi < (info.upper or 2.0)):
+            self.bad(f"{key}.D_scatter", f"D reaches {lo:.4g} .. {hi:.4g} at {joint.truncate:g} standard "
+                     f"deviations of scatter, outside the fractal dimension's range", describe(
+                         "D", info.lower, info.upper, info.lower_open, info.upper_open) + "; a smaller D_scatter")
+            return None
+        return joint
+
     # -- [outputs] --------------------------------------------------------------------------------------------------
     def outputs(self, model: ModelSpec) -> tuple[tuple[str, ...], tuple[str, ...]]:
         t = self.structure["outputs"]
@@ -340,8 +522,33 @@ class _Rules:
     def execution(self) -> ExecutionSpec:
         return _spec(ExecutionSpec, self.structure["execution"])
 
-    def analysis(self) -> AnalysisSpec:
-        return _spec(AnalysisSpec, self.structure["analysis"])
+    def analysis(self, design: str | None, outputs: tuple[str, ...], execution: ExecutionSpec) -> AnalysisSpec:
+        t = self.structure["analysis"]
+        spec = _spec(AnalysisSpec, t)
+        sobol_only = ("target_halfwidth", "max_evaluations", "max_wall_time", "transform", "on_nonpositive",
+                      "second_opinion")
+        if design is not None and design != "sobol":
+            for k in sobol_only:
+                if t.given(k):
+                    self.bad(f"analysis.{k}", f"only applies to design 'sobol' (this study is {design!r})")
+        raw = _valid(t, "transform", "raw")
+        transform: dict[str, str] = {}
+        if isinstance(raw, str):
+            transform = {o: raw for o in outputs}
+        elif isinstance(raw, dict):
+            for name, kind in raw.items():
+                if name not in outputs:
+                    near = closest(name, list(outputs))
+                    self.bad(f"analysis.transform.{name}", f"{name!r} is not an analysed output",
+                             f"did you mean {near!r}?" if near else ", ".join(outputs))
+                else:
+                    transform[name] = kind
+        budget = spec.max_evaluations
+        if budget is not None and budget > execution.max_evaluations:
+            self.bad("analysis.max_evaluations", f"the budget of the rounds, {budget} evaluations, is above "
+                     f"[execution] max_evaluations = {execution.max_evaluations}",
+                     "at most [execution] max_evaluations (raise that too for a bigger study)")
+        return dataclasses.replace(spec, transform={o: k for o, k in transform.items() if k != "raw"})
 
     # -- the whole study ------------------------------------------------------------------------------------------
     def study(self) -> Study:
@@ -349,9 +556,10 @@ class _Rules:
         design = head["design"]
         model = self.model()
         inputs = self.inputs(model)
+        inputs, joints = self.groups(inputs, model, design)
         outputs, series = self.outputs(model)
         execution = self.execution()
-        analysis = self.analysis()
+        analysis = self.analysis(design, outputs, execution)
         if design == "grid":
             for i in inputs:
                 if i.values is None and not i.is_constant:
@@ -365,7 +573,8 @@ class _Rules:
         if self.problems:
             raise StudyError(self.path, self.problems)
         study = Study(**head, model=model, inputs=tuple(inputs), outputs=outputs, series=series, execution=execution,
-                      analysis=analysis, text=self.text, content=self.structure.content, path=self.path)
+                      analysis=analysis, text=self.text, content=self.structure.content, path=self.path,
+                      joints=joints)
         if design == "sobol" and len(study.factors) < 2:
             raise StudyError(self.path, [Problem("inputs", "a Sobol' study needs at least two varying inputs (or "
                                                            "groups)")])
@@ -377,6 +586,11 @@ class _Rules:
                 "lower [study] samples, or raise [execution] max_evaluations")])
         if n < 1:
             raise StudyError(self.path, [Problem("inputs", "the design has no evaluations")])
+        budget = analysis.max_evaluations
+        if design == "sobol" and budget is not None and budget < n:
+            raise StudyError(self.path, [Problem(
+                "analysis.max_evaluations", f"the budget of the rounds, {budget} evaluations, is below the first "
+                f"round's {n} (N = {study.samples})", f"at least {n}, or a smaller [study] samples")])
         return study
 
 

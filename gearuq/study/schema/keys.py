@@ -17,15 +17,17 @@ from typing import Any
 
 from ...physics.chain import SERIES
 from ...physics.params import PRESETS
-from ..distributions import DISTRIBUTIONS
+from ..distributions import DISTRIBUTIONS, JOINTS
 from ..errors import REFERENCE
 from .types import (
     INVALID,
     Boolean,
+    ChoicePerName,
     Integer,
     Interval,
     Number,
     NumberList,
+    NumberMatrix,
     Table,
     Text,
     TextList,
@@ -36,12 +38,16 @@ from .types import (
 
 __all__ = ["ValueType", "Text", "Integer", "Number", "Boolean", "Table", "Interval", "NumberList", "TextList",
            "Key", "FreeKeys", "Section", "SECTIONS", "INVALID", "DESIGNS", "RANDOM_DESIGNS", "ON_FAILURE",
-           "SCHEDULER_WORDS", "REQUIRED", "show", "closest", "section"]
+           "SCHEDULER_WORDS", "REQUIRED", "show", "closest", "section", "TRANSFORMS", "ON_NONPOSITIVE",
+           "SECOND_OPINIONS", "NumberMatrix", "ChoicePerName"]
 
 DESIGNS = ("sobol", "grid", "lhs", "morris", "mc")
 RANDOM_DESIGNS = ("sobol", "lhs", "morris", "mc")
 SCHEDULER_WORDS = ("local", "synchronous")
 ON_FAILURE = ("drop", "refuse", "keep_invalid")
+TRANSFORMS = ("raw", "log", "rank")
+ON_NONPOSITIVE = ("error", "drop_blocks")
+SECOND_OPINIONS = ("pawn", "cvm", "none")
 
 NAME_RE = re.compile(r"^(?!.*\.\.)[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 IDENT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")
@@ -58,7 +64,7 @@ REQUIRED: Any = "required"  # the default of a key that must be given (in every 
 class Key:
     """One key of a study file."""
 
-    section: str  # 'study', 'model', 'inputs.NAME', 'outputs', 'execution', 'analysis'
+    section: str  # 'study', 'model', 'inputs.NAME', 'groups.NAME', 'outputs', 'execution', 'analysis'
     name: str
     type: ValueType
     default: Any  # the value used without the key; REQUIRED when it must be given
@@ -185,6 +191,29 @@ _INPUTS = (
                                            "the archive"),
 )
 
+_GROUP = "groups.NAME"
+_GROUPS = (
+    Key(_GROUP, "joint", Text(choices=JOINTS), REQUIRED,
+        "the joint distribution of the group's inputs: `gaussian_copula` (their marginals as declared, dependent "
+        "through a Gaussian copula) or `table2` (the roughness of real grades: Ra as declared, D and G from the "
+        "Table 2 calibration with a scatter)", missing=", ".join(JOINTS)),
+    Key(_GROUP, "inputs", TextList(), None, "`gaussian_copula`: the group's inputs, in the order of the rows of "
+        "`rank_correlation`", rules="exactly the inputs declaring this `group`", default_doc="required for "
+        "`gaussian_copula`"),
+    Key(_GROUP, "rank_correlation", NumberMatrix(), None,
+        "`gaussian_copula`: Spearman's rank correlation of each pair of inputs (independent of the marginals)",
+        rules="symmetric, 1 on the diagonal, entries in [-1, 1], positive definite after conversion to the normal "
+              "copula's correlation 2 sin(pi r / 6)", default_doc="required for `gaussian_copula`"),
+    Key(_GROUP, "D_scatter", Number(lo=0.0), 0.0, "`table2`: relative standard deviation of D about the "
+        "calibration: D = D_cal(Ra) (1 + D_scatter z)", rules="D stays inside (1, 2) at the truncation",
+        units="1"),
+    Key(_GROUP, "G_scatter", Number(lo=0.0), 0.0, "`table2`: standard deviation of ln G about the calibration: "
+        "G = G_cal(Ra) exp(G_scatter z)", units="1"),
+    Key(_GROUP, "truncate", Number(lo=0.0, lo_open=True, hi=10.0), 3.0,
+        "`table2`: the normal scatters z are truncated to [-truncate, truncate]", units="standard deviations"),
+    Key(_GROUP, "description", Text(), "", "free text (recorded in the archive's provenance)"),
+)
+
 _OUTPUTS = (
     Key("outputs", "names", TextList(), REQUIRED, "the outputs to store; the scalar ones are analysed",
         rules="distinct; gear chain: the outputs of `python -m gearuq params --outputs` without a series; user "
@@ -221,6 +250,27 @@ _ANALYSIS = (
     Key("analysis", "convergence", Boolean(), True,
         "`sobol`: also compute the indices of the nested designs N/8, N/4, N/2 (each a valid Sobol' design), to see "
         "whether they have settled"),
+    Key("analysis", "target_halfwidth", Number(0.0, 0.5, lo_open=True, example="0.05"), 0.05,
+        "`sobol`: the largest acceptable half-width of the interval of any S1 or ST; every index's verdict "
+        "(converged, or the N it needs) is judged against it, and with a budget `run` doubles N until it is reached",
+        units="1"),
+    Key("analysis", "max_evaluations", Integer(1, 10**12, hi_doc="10^12"), None,
+        "`sobol`: budget of the convergence rounds: `run` doubles N (reusing every evaluated sample) while an index "
+        "misses the target and the doubled design stays within this many evaluations",
+        rules="at least the first round's evaluations; at most `[execution] max_evaluations`", units="evaluations",
+        default_doc="none (no rounds)"),
+    Key("analysis", "max_wall_time", Number(lo=0.0, lo_open=True, example="60"), None,
+        "`sobol`: time guard of the convergence rounds: a round starts only if, at the rate measured in this run, it "
+        "ends within this many seconds of the run's start", units="s", default_doc="none"),
+    Key("analysis", "transform", ChoicePerName(choices=TRANSFORMS), "raw",
+        "`sobol`: analyse `log(y)` or `rank(y)` instead of the stored output `y` (which stays raw); one word for "
+        "every analysed output, or a table `{output = \"log\"}`", rules="table keys: analysed outputs"),
+    Key("analysis", "on_nonpositive", Text(choices=ON_NONPOSITIVE), "error",
+        "what a `log` transform does with a value <= 0: `error` (names the output and the sample) or `drop_blocks` "
+        "(drops their Saltelli blocks, with a note)"),
+    Key("analysis", "second_opinion", Text(choices=SECOND_OPINIONS), "pawn",
+        "`sobol`: a moment-independent index computed from the same samples and printed beside ST, with a verdict "
+        "on whether it ranks the factors in the same order (below)"),
 )
 
 SECTIONS: tuple[Section, ...] = (
@@ -233,6 +283,8 @@ SECTIONS: tuple[Section, ...] = (
                                "true`, `torque = 60.0`, `inertia_pinion = 1.18e-4`")),
     Section("inputs", True, "[inputs.NAME] tables, one per sampled parameter", "One table per sampled input.",
             keys=_INPUTS, per_name=True),
+    Section("groups", False, "", "The joint distribution of one group's inputs (dependence within a group).",
+            keys=_GROUPS, per_name=True),
     Section("outputs", True, "[outputs] names = [ ... ]", "What the archive keeps and the analysis ranks.",
             keys=_OUTPUTS),
     Section("execution", False, "", "How to run.", keys=_EXECUTION),

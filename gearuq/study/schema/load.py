@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from ..errors import Problem, StudyError
 from .checks import build_study
 from .model import Study
 from .parse import decode, structure
 
-__all__ = ["load_study", "parse_study"]
+__all__ = ["load_study", "parse_study", "parse_content"]
 
 
 def load_study(path: str | Path) -> Study:
@@ -34,6 +35,15 @@ def parse_study(text: str, path: str | Path | None = None) -> Study:
     """Validate study-file text; raise :class:`StudyError` listing every problem."""
     where = None if path is None else Path(path)
     content = decode(text, where)
+    problems: list[Problem] = []
+    checked = structure(content, lambda key, message, allowed: problems.append(Problem(key, message, allowed)))
+    return build_study(checked, text, where, problems)
+
+
+def parse_content(content: dict[str, Any], text: str, path: str | Path | None = None) -> Study:
+    """Validate parsed TOML content (``text``: the file it stands for); raise :class:`StudyError` as
+    :func:`parse_study` does."""
+    where = None if path is None else Path(path)
     problems: list[Problem] = []
     checked = structure(content, lambda key, message, allowed: problems.append(Problem(key, message, allowed)))
     return build_study(checked, text, where, problems)

@@ -11,12 +11,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..distributions import Distribution
+from ..distributions import Distribution, JointDistribution
 
 if TYPE_CHECKING:
     from ...physics.params import ModelConfig
 
-__all__ = ["Study", "InputSpec", "ModelSpec", "ExecutionSpec", "AnalysisSpec", "evaluation_count", "content_hash"]
+__all__ = ["Study", "InputSpec", "ModelSpec", "ExecutionSpec", "AnalysisSpec", "evaluation_count", "content_hash",
+           "evaluation_hash"]
 
 
 @dataclass(frozen=True)
@@ -30,10 +31,19 @@ class InputSpec:
     group: str | None
     declared_units: str | None = None
     description: str = ""
+    dependence: str = ""  # how it depends on the other inputs of its group ('' when independent)
+    latent: bool = False  # recorded in the archive but not passed to the model (Ra of a table2 roughness group)
 
     @property
     def is_constant(self) -> bool:
         return self.distribution is not None and self.distribution.is_constant
+
+    @property
+    def distribution_text(self) -> str:
+        """The distribution in words, as the archive's ``distribution`` attribute records it."""
+        if self.distribution is not None:
+            return self.distribution.describe()
+        return self.dependence or "grid values"
 
 
 @dataclass(frozen=True)
@@ -74,6 +84,26 @@ class AnalysisSpec:
     resamples: int
     on_failure: str
     convergence: bool
+    target_halfwidth: float = 0.05
+    max_evaluations: int | None = None  # budget of the convergence rounds (None: no rounds by evaluations)
+    max_wall_time: float | None = None  # time guard of the rounds [s]
+    transform: Mapping[str, str] = field(default_factory=dict)  # analysed output -> 'raw' | 'log' | 'rank'
+    on_nonpositive: str = "error"
+    second_opinion: str = "pawn"
+
+    @property
+    def has_budget(self) -> bool:
+        """True when ``run`` doubles N in rounds until the target is reached (a budget is declared)."""
+        return self.max_evaluations is not None or self.max_wall_time is not None
+
+    def transform_of(self, output: str) -> str:
+        return self.transform.get(output, "raw")
+
+    def settings(self) -> dict[str, Any]:
+        """The settings as plain values (the archive's ``analysis_settings``)."""
+        out = dataclasses.asdict(self)
+        out["transform"] = dict(self.transform)
+        return out
 
 
 @dataclass(frozen=True)
@@ -96,10 +126,17 @@ class Study:
     text: str
     content: Mapping[str, Any]
     path: Path | None = None
+    joints: Mapping[str, JointDistribution] = field(default_factory=dict)  # group -> its joint distribution
 
     @property
     def sha256(self) -> str:
         return content_hash(self.content)
+
+    @property
+    def evaluation_sha256(self) -> str:
+        """sha256 of what determines the evaluations: the content without [analysis]. Two studies with the same
+        one share their samples, so an archive can be re-analysed (or resumed) under a changed [analysis]."""
+        return evaluation_hash(self.content)
 
     @property
     def varying(self) -> tuple[InputSpec, ...]:
@@ -120,6 +157,20 @@ class Study:
         if g is None:
             return tuple(i.name for i in self.varying)
         return tuple(dict.fromkeys(g))
+
+    @property
+    def factor_inputs(self) -> dict[str, list[str]]:
+        """Factor -> the varying inputs it moves (a group's inputs, or an ungrouped input itself), in order."""
+        out: dict[str, list[str]] = {}
+        for i in self.varying:
+            out.setdefault(i.group or i.name, []).append(i.name)
+        return out
+
+    @property
+    def evaluations_per_base_sample(self) -> int:
+        """Evaluations per base sample of a sobol design (F + 2, or 2F + 2 with second order)."""
+        f = len(self.factors)
+        return 2 * f + 2 if self.second_order else f + 2
 
     @property
     def n_evaluations(self) -> int:
@@ -144,6 +195,11 @@ def evaluation_count(design: str, samples: int | None, n_factors: int, second_or
     if design == "morris":
         return n * (n_factors + 1)
     return n  # lhs, mc
+
+
+def evaluation_hash(content: Mapping[str, Any]) -> str:
+    """sha256 of parsed TOML content without its [analysis] table."""
+    return content_hash({k: v for k, v in content.items() if k != "analysis"})
 
 
 def content_hash(content: Mapping[str, Any]) -> str:

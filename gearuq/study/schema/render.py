@@ -113,12 +113,16 @@ def _object(section: Section, extra: dict[str, Any] | None = None) -> dict[str, 
 
 def json_schema() -> dict[str, Any]:
     """JSON Schema (draft 2020-12) of a study file, for editors; gearuq's own checks go further (the rules)."""
-    by_name = {s.name: s for s in SECTIONS}
     properties: dict[str, Any] = {}
+    defs: dict[str, Any] = {}
     for s in SECTIONS:
-        if s.name == "inputs":
-            properties["inputs"] = {"type": "object", "description": f"{s.doc} See {s.anchor}",
-                                    "minProperties": 1, "additionalProperties": {"$ref": "#/$defs/input"}}
+        if s.per_name:  # a table of tables [SECTION.NAME], each with the section's keys
+            one = s.name.removesuffix("s")
+            defs[one] = _object(s)
+            properties[s.name] = {"type": "object", "description": f"{s.doc} See {s.anchor}",
+                                  "additionalProperties": {"$ref": f"#/$defs/{one}"}}
+            if s.required:
+                properties[s.name]["minProperties"] = 1
         elif s.name == "model":
             params = {r.name: _parameter(r) for r in parameter_table()}
             properties["model"] = _object(s, params)
@@ -132,7 +136,7 @@ def json_schema() -> dict[str, Any]:
         "properties": properties,
         "required": [s.name for s in SECTIONS if s.required],
         "additionalProperties": False,
-        "$defs": {"input": _object(by_name["inputs"])},
+        "$defs": defs,
     }
 
 

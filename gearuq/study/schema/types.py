@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 __all__ = ["ValueType", "Text", "Integer", "Number", "Boolean", "Table", "Interval", "NumberList", "TextList",
-           "INVALID", "Report", "show", "closest"]
+           "NumberMatrix", "ChoicePerName", "INVALID", "Report", "show", "closest"]
 
 
 class _Invalid:
@@ -284,3 +284,55 @@ class TextList(ValueType):
             items["enum"] = list(self.choices)
             return {"type": "array", "items": items}
         return {"type": "array", "items": items, "minItems": 1}
+
+
+@dataclass(frozen=True)
+class NumberMatrix(ValueType):
+    """A square matrix of finite numbers, as a list of rows: ``[[1.0, 0.5], [0.5, 1.0]]``."""
+
+    doc = "list of lists of numbers"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if not isinstance(v, list) or not v or not all(isinstance(r, list) for r in v):
+            bad(key, f"must be a matrix, a list of rows [[a, b], [c, d]]; got {show(v)}", "")
+            return INVALID
+        n = len(v)
+        if any(len(r) != n for r in v):
+            bad(key, f"must be square: {n} rows of {n} numbers; got rows of {[len(r) for r in v]}", "")
+            return INVALID
+        rows = [[Number().check(f"{key}[{i}][{j}]", x, bad) for j, x in enumerate(r)] for i, r in enumerate(v)]
+        if any(x is INVALID for r in rows for x in r):
+            return INVALID
+        return rows
+
+    def allowed_doc(self) -> str:
+        return "square"
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"type": "array", "minItems": 1, "items": {"type": "array", "items": {"type": "number"}}}
+
+
+@dataclass(frozen=True)
+class ChoicePerName(ValueType):
+    """One of ``choices`` for every name, or a table name -> one of ``choices`` (the names are checked by the
+    domain pass: e.g. the analysed outputs)."""
+
+    choices: tuple[str, ...] = ()
+    doc = "string, or table of strings"
+
+    def check(self, key: str, v: Any, bad: Report) -> Any:
+        if isinstance(v, str):
+            return Text(choices=self.choices).check(key, v, bad)
+        if not isinstance(v, dict):
+            bad(key, f"must be a string or a table {{name = choice}}; got {show(v)}",
+                ", ".join(repr(c) for c in self.choices))
+            return INVALID
+        out = {name: Text(choices=self.choices).check(f"{key}.{name}", x, bad) for name, x in v.items()}
+        return INVALID if any(x is INVALID for x in out.values()) else out
+
+    def allowed_doc(self) -> str:
+        return ", ".join(f"`{c}`" for c in self.choices) + ", for every name or per name"
+
+    def json_schema(self) -> dict[str, Any]:
+        one = {"type": "string", "enum": list(self.choices)}
+        return {"oneOf": [one, {"type": "object", "additionalProperties": one}]}
