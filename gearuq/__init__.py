@@ -16,6 +16,8 @@ Run a study and read its archive::
     study = gearuq.load_study("studies/sobol.toml")   # validated; gearuq.StudyError lists every problem
     ds = gearuq.run_study(study, out="results")         # -> results/sobol.zarr, as an xarray Dataset
     ds = gearuq.open_archive("results/sobol.zarr")      # any archive, read-only
+    ix = gearuq.analyse(ds, confidence_level=0.8)       # its indices re-analysed (nothing evaluated), a Dataset
+    ix.to_dataframe()                                   # one row per output and factor
 
 Evaluate the model chain directly::
 
@@ -40,6 +42,7 @@ if TYPE_CHECKING:
     from .study.report import make_report
     from .study.run import run_study
     from .study.schema import Study, load_study, parse_study
+    from .study.sensitivity import analyse_dataset as analyse
     from .study.verify import verify_archive
 
 
@@ -70,6 +73,7 @@ _API: dict[str, tuple[str, str]] = {
     "Study": ("gearuq.study.schema", "Study"),
     "run_study": ("gearuq.study.run", "run_study"),
     "open_archive": ("gearuq.study.archive", "open_archive"),
+    "analyse": ("gearuq.study.sensitivity", "analyse_dataset"),
     "verify_archive": ("gearuq.study.verify", "verify_archive"),
     "make_report": ("gearuq.study.report", "make_report"),
     "StudyError": ("gearuq.study.errors", "StudyError"),
@@ -85,7 +89,7 @@ _API: dict[str, tuple[str, str]] = {
 
 __all__ = [
     "__version__",
-    "load_study", "parse_study", "Study", "run_study", "open_archive", "verify_archive", "make_report",
+    "load_study", "parse_study", "Study", "run_study", "open_archive", "analyse", "verify_archive", "make_report",
     "StudyError", "ArchiveError",
     "evaluate_chain", "OUTPUTS", "paper_grid_inputs", "preset", "ModelConfig", "parameter_table",
 ]

@@ -25,6 +25,9 @@ EXAMPLES = {
     "validate": "python -m gearuq validate studies/sobol.toml",
     "plan": "python -m gearuq plan studies/sobol.toml             # evaluations, time and size before a run",
     "show": "python -m gearuq show results/sobol.zarr",
+    "analyse": "python -m gearuq analyse results/sobol.zarr --set analysis.confidence_level=0.8\n"
+               "  python -m gearuq analyse results/sobol.zarr --set analysis.transform.imf1_max=log\n"
+               "  python -m gearuq analyse results/sobol.zarr --set analysis.second_opinion=cvm",
     "export": "python -m gearuq export results/sobol.zarr --format csv --out exported/",
     "verify": "python -m gearuq verify results/sobol.zarr",
     "report": "python -m gearuq report results/sobol.zarr            # -> results/report/sobol/index.html\n"
@@ -123,8 +126,15 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from .study.schema import load_study
 
     study = load_study(args.study)
-    print(f"{args.study}: ok; design {study.design!r}, {study.n_evaluations} evaluations "
-          f"({len(study.varying)} varying inputs, factors: {', '.join(study.factors)}; "
+    rounds = ""
+    if study.design == "sobol" and study.analysis.has_budget:
+        budget = study.analysis.max_evaluations
+        rounds = (f"; then rounds doubling N until every S1/ST half-width <= {study.analysis.target_halfwidth:g}"
+                  + (f", up to {budget} evaluations" if budget else "")
+                  + (f", within {study.analysis.max_wall_time:g} s" if study.analysis.max_wall_time else ""))
+    joint = "".join(f"; group {g}: {j.describe()}" for g, j in study.joints.items())
+    print(f"{args.study}: ok; design {study.design!r}, {study.n_evaluations} evaluations{rounds} "
+          f"({len(study.varying)} varying inputs, factors: {', '.join(study.factors)}{joint}; "
           f"max_evaluations {study.execution.max_evaluations})")
     return EXIT_OK
 
@@ -183,6 +193,22 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_analyse(args: argparse.Namespace) -> int:
+    from .study.run import reanalyse
+    from .study.sensitivity.store import parse_settings
+
+    changes = parse_settings(args.set or [])
+    command = "python -m gearuq " + " ".join(shlex.quote(a) for a in (args._argv or []))
+    result = reanalyse(Path(args.archive), changes, command=command)
+    if not args.quiet:
+        for note in result.notes:
+            print(f"  note: {note}", file=sys.stderr)
+        from .study.show import show
+
+        show(Path(args.archive), sys.stdout)
+    return EXIT_OK
+
+
 def _cmd_verify(args: argparse.Namespace) -> int:
     from .study.verify import verify_archive
 
@@ -208,6 +234,8 @@ COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
     "validate": (_cmd_validate, "check a study file without running anything; print the evaluations it needs"),
     "plan": (_cmd_plan, "estimate a run's evaluations, chunks, wall time (from a timed pilot batch) and archive size"),
     "show": (_cmd_show, "print an archive's summary and ranking (read-only)"),
+    "analyse": (_cmd_analyse, "recompute and store an archive's indices under changed [analysis] settings, without "
+                              "evaluating anything"),
     "export": (_cmd_export, "write an archive as netCDF or CSV for other tools (read-only)"),
     "report": (_cmd_report, "write figures and a self-contained HTML report of an archive (read-only)"),
     "verify": (_cmd_verify, "recompute an archive's chunk hashes and indices; exit 4 on any mismatch (read-only)"),
@@ -253,6 +281,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="workers to plan for (default: [execution] workers)")
     p.add_argument("--scheduler", help="scheduler to plan for (default: [execution] scheduler)")
     add("show").add_argument("archive", help="archive folder NAME.zarr")
+    p = add("analyse")
+    p.add_argument("archive", help="archive folder NAME.zarr")
+    p.add_argument("--set", action="append", metavar="analysis.KEY=VALUE",
+                   help="change an [analysis] key (repeatable; VALUE as in TOML, e.g. 0.8, true, \"log\"); "
+                        "analysis.transform.OUTPUT=log changes one output's transform")
+    p.add_argument("--quiet", action="store_true", help="do not print the summary")
     p = add("export")
     p.add_argument("archive", help="archive folder NAME.zarr")
     p.add_argument("--format", choices=("netcdf", "csv"), required=True)

@@ -14,7 +14,9 @@ It depends on :mod:`gearuq.physics`; the physics layer never imports it. One con
 ``checkpoints``           named points of a run with the archive's state (for the fault-injection tests)
 ``lock`` / ``progress``   the writer lock; the progress line
 ``run``                   :func:`run_study`: create, resume or extend, evaluate, analyse
-``sensitivity``           Sobol', Morris, moments of the stored outputs
+``sensitivity``           Sobol' (verdicts, second opinion), Morris, moments; re-analysis (``analyse``)
+``convergence``           the convergence rounds: evaluate N, analyse, double N until the target or the budget
+``ranking`` / ``factors`` the ranking table of ``show`` and ``report``; the factors' inputs and their dependence
 ``show`` / ``verify``     the text summary; hashes and indices recomputed
 ``export`` / ``plan``     netCDF and CSV; the cost of a run before it starts
 ``report``                the HTML report and its figures (the only matplotlib code), the paper's figures
@@ -37,7 +39,7 @@ if TYPE_CHECKING:
     from .run import RunSummary, execute_study, run_study
     from .sampling import Design, build_design
     from .schema import Study, load_study, parse_study
-    from .sensitivity import analyse
+    from .sensitivity import analyse_dataset as analyse
     from .status import Status
     from .verify import verify_archive
 
@@ -49,7 +51,7 @@ _API: dict[str, str] = {
     "Status": "status",
     "Archive": "archive", "open_archive": "archive",
     "run_study": "run", "execute_study": "run", "RunSummary": "run",
-    "analyse": "sensitivity",
+    "analyse": "sensitivity:analyse_dataset",
     "verify_archive": "verify",
     "plan_study": "plan",
     "make_report": "report",
@@ -64,7 +66,8 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     if name in _API:
-        value = getattr(import_module(f"gearuq.study.{_API[name]}"), name)
+        module, _, attr = _API[name].partition(":")
+        value = getattr(import_module(f"gearuq.study.{module}"), attr or name)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'gearuq.study' has no attribute {name!r}")

@@ -9,6 +9,8 @@ from __future__ import annotations
 import os
 import shutil
 import time
+import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -17,21 +19,23 @@ import numpy as np
 
 from . import checkpoints
 from .archive import Archive, archive_path, now, versions
+from .convergence import Decision, assess, decide, round_attributes, round_message
 from .errors import EXIT_INCOMPLETE, EXIT_OK, ArchiveError
 from .execute import ChunkResult
 from .lock import writer_lock
-from .models import model_for
+from .models import Model, model_for
 from .progress import Progress
 from .sampling import build_design, sample_seeds
 from .schedulers import Task, run_chunks
-from .schema import Study, load_study
-from .sensitivity import ANALYSIS_DIMS, ANALYSIS_VARIABLES, analyse
+from .schema import Study, evaluation_hash, load_study
+from .sensitivity import AnalysisResult, analyse_archive, archive_study, store_analysis
+from .sensitivity.store import root_attributes, with_analysis
 from .status import Status, status_counts
 
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["run_study", "RunSummary", "analyse_archive", "load_study"]
+__all__ = ["run_study", "RunSummary", "load_study", "reanalyse"]
 
 
 @dataclass
@@ -49,19 +53,46 @@ class RunSummary:
         return EXIT_OK if self.counts.get("failed", 0) + self.counts.get("invalid", 0) == 0 else EXIT_INCOMPLETE
 
 
-def _check_identity(arch: Archive, study: Study, force: bool) -> None:
+def _check_identity(arch: Archive, study: Study, force: bool) -> list[str]:
+    """Refuse an archive made by another study (or gearuq version); accept one whose study differs only in
+    [analysis] (re-analysed under the new settings, no sample evaluated again). Returns notes for the user."""
     attrs = arch.attrs
+    notes: list[str] = []
     if attrs.get("study_sha256") != study.sha256:
-        raise ArchiveError(
-            f"{arch.path} was made by a study whose content differs from {study.path or 'this study'} "
-            f"(sha256 {attrs.get('study_sha256', '?')[:12]}... vs {study.sha256[:12]}...); refusing to mix them. "
-            "Use another --out folder or study name, or --force to start over.")
+        try:
+            stored = evaluation_hash(tomllib.loads(str(attrs.get("study_toml", ""))))
+        except tomllib.TOMLDecodeError:
+            stored = ""
+        if stored != study.evaluation_sha256:
+            raise ArchiveError(
+                f"{arch.path} was made by a study whose content differs from {study.path or 'this study'} "
+                f"(sha256 {attrs.get('study_sha256', '?')[:12]}... vs {study.sha256[:12]}...) beyond [analysis]; "
+                "refusing to mix them. Use another --out folder or study name, or --force to start over.")
+        notes.append("only [analysis] differs from the study that made the archive: its samples are kept and "
+                     "analysed under the new settings")
     ver = attrs.get("gearuq_version")
     from .. import __version__
 
     if ver != __version__ and not force:
         raise ArchiveError(f"{arch.path} was made by gearuq {ver}, this is {__version__}; results could differ. "
                            "Pass --force to continue anyway.")
+    return notes
+
+
+def _grow(arch: Archive, study: Study, samples: int, progress: Progress) -> Study:
+    """Grow the archive to ``samples`` base samples of the nested Sobol' design, reusing every evaluated sample:
+    the one extend path (``run --extend``, the convergence rounds, completing an interrupted extension)."""
+    current = int(arch.attrs.get("samples") or study.samples or 0)
+    grown = study.with_samples(samples)
+    design = build_design(grown)
+    stored = {name: arch.read(name, slice(0, min(arch.n_samples, len(design)))) for name in design.values}
+    for name, v in stored.items():
+        if not np.array_equal(v, design.values[name][: v.size]):
+            raise ArchiveError(f"{arch.path}: the design of N = {current} is not a prefix of the design of "
+                               f"N = {samples} (input {name!r} differs); cannot extend")
+    arch.extend(grown, design)
+    progress.message(f"extended {arch.path} to N = {grown.samples} ({len(design)} evaluations)")
+    return grown
 
 
 def run_study(
@@ -114,6 +145,7 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
     checkpoints.reached("run_start", path)
     progress = Progress(0, quiet, stream)
     model = model_for(study)
+    notes: list[str] = []
     if extend and study.design != "sobol":
         raise ArchiveError(f"--extend applies to design 'sobol' (doubling N); this study is {study.design!r}")
     arch: Archive
@@ -127,32 +159,82 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
             progress.message(f"replaced {path}")
         else:
             arch = Archive.open(path, read_only=False)
-            _check_identity(arch, study, force)
+            notes += _check_identity(arch, study, force)
             current = int(arch.attrs.get("samples") or study.samples or 0)
-            target = current * 2 if extend else current
-            pending_ext = int(arch.attrs.get("extending_to") or 0)
-            if extend or pending_ext:
-                grown = study.with_samples(target if extend else current)
-                if extend and grown.n_evaluations > study.execution.max_evaluations:
-                    raise ArchiveError(f"--extend to N = {target} needs {grown.n_evaluations} evaluations, more than "
-                                       f"[execution] max_evaluations = {study.execution.max_evaluations}")
-                design = build_design(grown)
-                stored = {name: arch.read(name, slice(0, min(arch.n_samples, len(design)))) for name in design.values}
-                for name, v in stored.items():
-                    if not np.array_equal(v, design.values[name][: v.size]):
-                        raise ArchiveError(f"{path}: the design of N = {current} is not a prefix of the design of "
-                                           f"N = {target} (input {name!r} differs); cannot extend")
-                arch.extend(grown, design)
-                study = grown
-                progress.message(f"extended {path} to N = {study.samples} ({len(design)} evaluations)")
-            elif study.samples is not None and current and current != study.samples:
+            if study.samples is not None and current and current != study.samples:
                 study = study.with_samples(current)
+            if int(arch.attrs.get("extending_to") or 0):
+                study = _grow(arch, study, current, progress)  # an extension cut off midway
+            if extend:
+                grown = study.with_samples(current * 2)
+                if grown.n_evaluations > study.execution.max_evaluations:
+                    raise ArchiveError(f"--extend to N = {current * 2} needs {grown.n_evaluations} evaluations, more "
+                                       f"than [execution] max_evaluations = {study.execution.max_evaluations}")
+                study = _grow(arch, study, current * 2, progress)
     else:
         if extend:
             raise ArchiveError(f"--extend: {path} does not exist; run the study first")
         arch = Archive.create(path, study, build_design(study), model, command=command)
     checkpoints.reached("archive_ready", path)
-    # the design as stored (extensions included) defines the work
+    sched = scheduler or study.execution.scheduler
+    n_workers = workers or study.execution.workers
+    actual_workers = 1 if sched == "synchronous" else (n_workers or (os.cpu_count() or 1) if sched == "local"
+                                                       else n_workers or 0)
+    run_record: dict[str, Any] = {"start": now(), "command": command, "scheduler": sched, "workers": actual_workers,
+                                  "samples_to_evaluate": 0}
+    timing: dict[str, float] = {"setup": time.perf_counter() - t_start}
+    evaluated = 0
+    eval_seconds = 0.0
+    while True:
+        work = _evaluate(arch, study, model, sched, n_workers, actual_workers, path, quiet, stream, run_record,
+                         evaluated, timing)
+        evaluated += work.evaluated
+        eval_seconds += work.seconds
+        t_an = time.perf_counter()
+        checkpoints.reached("analysis", path)
+        result = analyse_archive(arch, study, second_opinion=False, store=False)
+        analysis_s = time.perf_counter() - t_an
+        state = assess(result.dataset, int(study.samples or 0), arch.n_samples)
+        rate = evaluated / eval_seconds if eval_seconds > 0 and evaluated else _stored_rate(arch, actual_workers)
+        decision = decide(study, state, elapsed=time.perf_counter() - t_start, rate=rate,
+                          analysis_seconds=analysis_s)
+        if decision.stop and result.complete is not None:
+            result.complete()  # the second opinion, on the final design only
+        attrs = root_attributes(study, result)
+        if study.design == "sobol":
+            attrs.update(round_attributes(arch.attrs.get("convergence_rounds", []), study, state, decision,
+                                          time.perf_counter() - t_start))
+        store_analysis(arch, result.dataset, attrs)
+        checkpoints.reached("analysis_written", path)
+        timing["analysis"] = timing.get("analysis", 0.0) + time.perf_counter() - t_an
+        if study.design == "sobol" and study.analysis.has_budget:
+            progress.message(round_message(study, state, decision))
+        if decision.stop:
+            break
+        study = _grow(arch, study, int(decision.next_samples or 0), progress)
+        checkpoints.reached("archive_ready", path)
+    notes += result.notes
+    status = arch.read("status")
+    counts = status_counts(status)
+    run_record.update({"end": now(), "evaluated": evaluated, "seconds": round(time.perf_counter() - t_start, 3),
+                       "timing": {k: round(v, 4) for k, v in timing.items()},
+                       **{f"n_{k}": v for k, v in counts.items()}})
+    runs = list(arch.attrs.get("runs", [])) + [run_record]
+    arch.set_attrs({"runs": runs, "finished": now(), "status_counts": counts, "versions_last_run": versions()})
+    checkpoints.reached("run_end", path)
+    return RunSummary(path, counts, evaluated, notes, time.perf_counter() - t_start)
+
+
+@dataclass
+class _Work:
+    evaluated: int
+    seconds: float
+
+
+def _evaluate(arch: Archive, study: Study, model: Model, sched: str, n_workers: int | None, actual_workers: int,
+              path: Path, quiet: bool, stream: TextIO | None, run_record: dict[str, Any], before: int,
+              timing: dict[str, float]) -> _Work:
+    """Evaluate every pending or failed sample of the archive (the design as stored: extensions included)."""
     n = arch.n_samples
     status = arch.read("status")
     todo = np.nonzero((status == Status.PENDING) | (status == Status.FAILED))[0]
@@ -168,23 +250,19 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
         if model.seed_input is not None:
             inputs[model.seed_input] = sample_seeds(study, idx)
         tasks.append(Task(int(chunk), idx, inputs))
-    sched = scheduler or study.execution.scheduler
-    n_workers = workers or study.execution.workers
+    run_record["samples_to_evaluate"] = int(run_record.get("samples_to_evaluate", 0)) + int(todo.size)
+    if not todo.size:
+        return _Work(0, 0.0)
     progress = Progress(int(todo.size), quiet, stream)
-    actual_workers = 1 if sched == "synchronous" else (n_workers or (os.cpu_count() or 1) if sched == "local"
-                                                       else n_workers or 0)
-    if todo.size:
-        where = f"local, {actual_workers} workers" if sched == "local" else sched
-        progress.message(f"{study.name}: {todo.size} of {n} samples to evaluate in {len(tasks)} chunks "
-                         f"({where}) -> {path}")
-    run_record = {"start": now(), "command": command, "scheduler": sched, "workers": actual_workers,
-                  "samples_to_evaluate": int(todo.size)}
+    where = f"local, {actual_workers} workers" if sched == "local" else sched
+    progress.message(f"{study.name}: {todo.size} of {n} samples to evaluate in {len(tasks)} chunks "
+                     f"({where}) -> {path}")
     evaluated = 0
-    timing: dict[str, float] = {"setup": time.perf_counter() - t_start}
     compute = write = 0.0
+    round_timing: dict[str, float] = {}
     t_eval = time.perf_counter()
     try:
-        for task, result in run_chunks(model, tasks, scheduler=sched, workers=n_workers, timings=timing):
+        for task, result in run_chunks(model, tasks, scheduler=sched, workers=n_workers, timings=round_timing):
             t_w = time.perf_counter()
             _write_result(arch, task, result)
             write += time.perf_counter() - t_w
@@ -193,27 +271,22 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str | None,
             progress.update(len(task.index))
     except KeyboardInterrupt:
         progress.message(f"\ninterrupted; the archive is consistent: continue with --resume ({path})")
-        run_record.update({"end": now(), "evaluated": evaluated, "interrupted": True})
+        run_record.update({"end": now(), "evaluated": before + evaluated, "interrupted": True})
         arch.set_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record]})
         raise
-    timing["evaluation"] = time.perf_counter() - t_eval - timing.get("cluster_start", 0.0)
-    timing["model_compute"] = compute  # summed over workers
-    timing["archive_writes"] = write
-    t_an = time.perf_counter()
-    checkpoints.reached("analysis", path)
-    summary_notes = analyse_archive(arch, study)
-    checkpoints.reached("analysis_written", path)
-    timing["analysis"] = time.perf_counter() - t_an
-    status = arch.read("status")
-    counts = status_counts(status)
-    run_record.update({"end": now(), "evaluated": evaluated, "seconds": round(time.perf_counter() - t_start, 3),
-                       "timing": {k: round(v, 4) for k, v in timing.items()},
-                       **{f"n_{k}": v for k, v in counts.items()}})
-    attrs = arch.attrs
-    runs = list(attrs.get("runs", [])) + [run_record]
-    arch.set_attrs({"runs": runs, "finished": now(), "status_counts": counts, "versions_last_run": versions()})
-    checkpoints.reached("run_end", path)
-    return RunSummary(path, counts, evaluated, summary_notes, time.perf_counter() - t_start)
+    seconds = time.perf_counter() - t_eval - round_timing.get("cluster_start", 0.0)
+    for key, value in (("cluster_start", round_timing.get("cluster_start", 0.0)), ("evaluation", seconds),
+                       ("model_compute", compute), ("archive_writes", write)):  # summed over the rounds
+        if key != "cluster_start" or key in round_timing:
+            timing[key] = timing.get(key, 0.0) + value
+    return _Work(evaluated, seconds)
+
+
+def _stored_rate(arch: Archive, workers: int) -> float | None:
+    """Evaluations per second from the archive's per-sample wall times (when this run evaluated nothing)."""
+    wall = np.asarray(arch.read("wall_time"), dtype=float)
+    wall = wall[np.isfinite(wall) & (wall > 0)]
+    return float(max(workers, 1) / wall.mean()) if wall.size else None
 
 
 def _write_result(arch: Archive, task: Task, result: ChunkResult) -> None:
@@ -248,19 +321,26 @@ def _write_result(arch: Archive, task: Task, result: ChunkResult) -> None:
     arch.write_chunk(task.chunk, values)
 
 
-def analyse_archive(arch: Archive, study: Study) -> list[str]:
-    """(Re)compute the analysis from the stored outputs and write it into the archive; return its notes."""
-    outputs = {name: np.asarray(arch.read(name)) for name in study.outputs}
-    inputs = {name: np.asarray(arch.read(name)) for name in arch.input_names()}
-    result = analyse(study, unit=np.asarray(arch.read("design_unit")), block=np.asarray(arch.read("design_block")),
-                     status=np.asarray(arch.read("status")), outputs=outputs, inputs=inputs)
-    ds = result.dataset
-    old = [v for v in arch.names() if v in ANALYSIS_VARIABLES]
-    arch.delete_variables(old + [d for d in ANALYSIS_DIMS if d in arch.names()])
-    if ds.data_vars:
-        ds = ds.copy()
-        ds.attrs = {}
-        arch.write_dataset(ds)
-    arch.set_attrs({"analysis_notes": "\n".join(result.notes), "analysis": study.design if ds.data_vars else ""})
-    return result.notes
-
+def reanalyse(path: str | Path, changes: Mapping[str, Any], *, command: str = "") -> AnalysisResult:
+    """Recompute and store the analysis of the archive at ``path`` under its settings with the [analysis] keys
+    ``changes`` (``{"confidence_level": 0.8}``); nothing is evaluated (``gearuq analyse``)."""
+    path = Path(path)
+    arch = Archive.open(path, read_only=False)
+    with writer_lock(path):
+        study = archive_study(arch.attrs)
+        if changes:
+            study = with_analysis(study, changes)
+        t0 = time.perf_counter()
+        result = analyse_archive(arch, study, store=False)
+        attrs = root_attributes(study, result)
+        if study.design == "sobol":
+            state = assess(result.dataset, int(study.samples or 0), arch.n_samples)
+            decision = decide(study, state, elapsed=0.0, rate=None, analysis_seconds=time.perf_counter() - t0)
+            if not decision.stop:
+                decision = Decision(True, "reanalysed", decision.next_samples)
+            attrs.update(round_attributes(arch.attrs.get("convergence_rounds", []), study, state, decision, 0.0))
+        history = list(arch.attrs.get("analyses", [])) + [{"at": now(), "command": command,
+                                                           "changes": dict(changes)}]
+        attrs["analyses"] = history
+        store_analysis(arch, result.dataset, attrs)
+    return result

@@ -4,22 +4,21 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
 from .archive import Archive
-from .factors import factor_inputs
+from .factors import declares_groups, dependence_lines, factor_inputs
+from .ranking import aligned, fmt, level_text, ranking, rounds_lines
 from .status import Status, status_counts
 
 __all__ = ["show", "summary_lines"]
 
 
 def _fmt(v: float, unit: str = "") -> str:
-    if not np.isfinite(v):
-        return "nan"
-    text = f"{v:.4g}"
-    return f"{text} {unit}".strip() if unit and unit != "1" else text
+    text = fmt(v)
+    return f"{text} {unit}".strip() if unit and unit != "1" and text != "n/a" else text
 
 
 def summary_lines(path: Path) -> list[str]:
@@ -35,8 +34,10 @@ def summary_lines(path: Path) -> list[str]:
              f"{counts['pending']} pending)",
              f"archive {path} (gearuq {a.get('gearuq_version')}, preset {a.get('preset') or '-'}, model "
              f"{a.get('model')}, seed {a.get('seed')}, created {a.get('created')}, finished {a.get('finished', '-')})"]
-    if a.get("groups"):
+    if declares_groups(ds):
         lines.append("groups: " + "; ".join(f"{g} = {', '.join(v)}" for g, v in factor_inputs(ds).items()))
+    for line in dependence_lines(ds):
+        lines.append(f"dependent inputs: {line}")
     notes = a.get("analysis_notes", "")
     for note in [n for n in notes.split("\n") if n]:
         lines.append(f"note: {note}")
@@ -47,24 +48,7 @@ def summary_lines(path: Path) -> list[str]:
         lines.append(f"not ok: {bad.size} samples, e.g. {shown}")
     analysis = a.get("analysis", "")
     if analysis == "sobol" and "ST" in ds:
-        for out in ds["output"].values:
-            unit = ds[out].attrs.get("units", "") if out in ds else ""
-            lines.append("")
-            lines.append(f"{out} [{unit}]: ranking by total index ST (bootstrap percentile interval), "
-                         f"P(first) = share of resamples ranking it first")
-            st = ds["ST"].sel(output=out).values
-            order = np.argsort(-np.nan_to_num(st, nan=-np.inf))
-            for rank, j in enumerate(order, start=1):
-                f = ds["factor"].values[j]
-                sel = {"output": out, "factor": f}
-                lines.append(
-                    f"  {rank}. {f:<16} ST {_fmt(float(ds['ST'].sel(sel)))} "
-                    f"[{_fmt(float(ds['ST_low'].sel(sel)))}, {_fmt(float(ds['ST_high'].sel(sel)))}]   "
-                    f"S1 {_fmt(float(ds['S1'].sel(sel)))} "
-                    f"[{_fmt(float(ds['S1_low'].sel(sel)))}, {_fmt(float(ds['S1_high'].sel(sel)))}]   "
-                    f"P(first) {float(ds['rank_probability'].sel(sel)):.2f}")
-            s1sum = float(np.nansum(ds["S1"].sel(output=out).values))
-            lines.append(f"  sum of S1 = {s1sum:.3f} (1 - sum = share of interactions)")
+        lines += sobol_lines(ds)
     elif analysis == "morris" and "mu_star" in ds:
         for out in ds["output"].values:
             lines.append("")
@@ -99,10 +83,33 @@ def summary_lines(path: Path) -> list[str]:
         for i in range(status.size):
             row = [f"{float(ds[c].values[i]):>14.5g}" for c in inputs + outs] + [f"{Status.meaning_of(status[i]):>14}"]
             lines.append("  ".join(row))
+    if analysis == "sobol":
+        rounds = rounds_lines(a)
+        if rounds:
+            lines.append("")
+            lines += rounds
     if a.get("extensions"):
         ext = a["extensions"] if isinstance(a["extensions"], list) else json.loads(a["extensions"])
         lines.append("")
         lines.append("extended: " + ", ".join(f"{e['from']} -> {e['to']} samples at {e['at']}" for e in ext))
+    return lines
+
+
+def sobol_lines(ds: Any) -> list[str]:
+    """The ranking of every output: an aligned table per output, then its notes."""
+    lines: list[str] = []
+    for r in ranking(ds):
+        lines.append("")
+        lines.append(r.title)
+        lines += aligned([r.header()] + r.table())
+        lines += [f"  {note}" for note in r.notes]
+    if lines:
+        level = level_text(float(ds["ST"].attrs.get("confidence_level", 0.95)))
+        lines.append("")
+        lines.append(f"ST: total index (the ranking), S1: first-order index; intervals: {level} bootstrap percentile "
+                     f"intervals; verdict: converged (half-width <= target), needs N=... (the N^-1/2 law; * "
+                     f"provisional), noise (interval outside [0, 1]); P(first): share of resamples ranking the factor "
+                     f"first")
     return lines
 
 

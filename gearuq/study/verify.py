@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .archive import Archive, chunk_digest
-from .schema import parse_study
-from .sensitivity import ANALYSIS_VARIABLES, analyse
+from .sensitivity import ANALYSIS_VARIABLES, analyse, archive_study
 from .status import Status
 
 __all__ = ["Mismatch", "verify_archive", "VerifyReport"]
@@ -74,9 +73,7 @@ def verify_archive(path: str | Path) -> VerifyReport:
     indices = 0
     analysed = [v for v in ANALYSIS_VARIABLES if v in names]
     if analysed:
-        study = parse_study(attrs["study_toml"])
-        if study.samples is not None and attrs.get("samples") and int(attrs["samples"]) != study.samples:
-            study = study.with_samples(int(attrs["samples"]))
+        study = archive_study(attrs)  # the study at its current N, with the analysis settings stored
         outputs = {name: arch.read(name) for name in study.outputs}
         inputs = {name: arch.read(name) for name in arch.input_names()}
         fresh = analyse(study, unit=arch.read("design_unit"), block=arch.read("design_block"), status=status,

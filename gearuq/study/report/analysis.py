@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..factors import factor_inputs
+from ..ranking import METHOD_NAMES, OutputRanking, fmt, level_text, ranking, rounds_lines
 from .figures.study import moments_figures, morris_figure, sobol_figures, sobol_overview
 from .html import escape as _e
 from .html import figure_html as _figure_html
@@ -22,27 +22,7 @@ def section(p: Page) -> str | None:
     units = {o: p.unit(o) for o in p.analysed}
     out: list[str] = []
     if analysis == "sobol" and "ST" in ds:
-        level = float(p.a.get("confidence_level") or 0.95)
-        level = float(ds["ST"].attrs.get("confidence_level", level))
-        outputs = [str(o) for o in ds["output"].values]
-        group_inputs = factor_inputs(p.ds)
-        out.append(f"<p>Sobol' indices over the factors {', '.join(_e(f) for f in ds['factor'].values)}; "
-                   f"intervals are {level:.0%} bootstrap percentile intervals (S1_low/S1_high, ST_low/ST_high); "
-                   f"P(first) is the share of bootstrap resamples in which the factor has the largest ST. The "
-                   f"convergence plots use the nested prefixes of the design (N/8 to N).</p>")
-        p.say("sobol overview")
-        out.append("<h3>Ranking at a glance</h3>" + _glance(p, outputs, units))
-        out.append(_figure_html(sobol_overview(ds, p.figs)))
-        for o in outputs:
-            p.say(f"sobol {o}")
-            recs = sobol_figures(ds, p.figs, o, level)
-            out.append(f'<h3 id="sobol-{_e(o)}">{_e(o)} [{_e(units.get(o) or "-")}]: '
-                       f'{_e(ds[o].attrs.get("long_name", "") if o in ds else "")}</h3>')
-            out.append(_ranking_table(p, o, group_inputs))
-            for key in ("indices", "s2", "convergence"):
-                if key in recs:
-                    out.append(_figure_html(recs[key]))
-        return "".join(out)
+        return _sobol(p)
     if analysis == "morris" and "mu_star" in ds:
         out.append("<p>Morris screening on the unit cube: μ* is the mean absolute elementary effect (in the "
                    "output's unit per full range of the factor), σ the standard deviation of the effects.</p>")
@@ -75,45 +55,85 @@ def section(p: Page) -> str | None:
     return None
 
 
-def _glance(p: Page, outputs: list[str], units: dict[str, str]) -> str:
-    """One row per output: factors by decreasing ST, P(first) of the leader, and a warning on wide intervals."""
+def _settings_text(p: Page) -> str:
+    """The analysis settings, read from the index variables' attributes."""
+    a = p.ds["ST"].attrs
+    level = float(a.get("confidence_level", 0.95))
+    transforms = a.get("transform") or {}
+    changed = {o: t for o, t in dict(transforms).items() if t != "raw"}
+    transform = ("the outputs themselves (raw scale)" if not changed else
+                 "the outputs, except " + ", ".join(f"{t}({o})" for o, t in changed.items()))
+    method = str(p.ds["second_opinion"].attrs.get("method", "")) if "second_opinion" in p.ds else ""
+    second = ""
+    if method in METHOD_NAMES:
+        so = p.ds["second_opinion"].attrs
+        second = (f" The {_e(so.get('long_name', ''))}, with its {level_text(level)} interval "
+                  f"({int(so.get('resamples', 0))} resamples), is printed beside ST ({METHOD_NAMES[method]}).")
+    factors = ", ".join(str(f) for f in p.ds["factor"].values)
+    estimator = _e(a.get("estimator", "SALib"))
+    target = fmt(float(a.get("target_halfwidth", 0.05)))
+    return (f"<p>Sobol' indices of {_e(transform)} over the factors {_e(factors)}, estimated by {estimator} from "
+            f"N = {int(a.get('base_samples', 0))} base samples; intervals are {level_text(level)} bootstrap "
+            f"percentile intervals ({int(a.get('resamples', 0))} resamples of the Saltelli blocks); P(first) is the "
+            f"share of resamples in which the factor has the largest ST. Verdicts: <em>converged</em> when the "
+            f"half-width of the interval is at most the target {target}; otherwise the base samples N that the "
+            f"N<sup>-1/2</sup> law of the index's own convergence needs (* provisional: its half-width does not yet "
+            f"fall as N<sup>-1/2</sup>); <em>noise</em> when the whole interval lies outside [0, 1] (no "
+            f"result).{second}</p>")
+
+
+def _sobol(p: Page) -> str:
     ds = p.ds
-    rows, noisy = [], []
-    for o in outputs:
-        st = np.asarray(ds["ST"].sel(output=o).values, dtype=float)
-        if not np.isfinite(st).any():
-            rows.append([o, "no indices (see the notes)", "", ""])
+    out = [_settings_text(p)]
+    rounds = rounds_lines(p.a)
+    if rounds:
+        out.append("<h3>Convergence rounds</h3><pre>" + _e("\n".join(rounds)) + "</pre>")
+    rankings = ranking(ds)
+    p.say("sobol overview")
+    out.append("<h3>Ranking at a glance</h3>" + _glance(rankings))
+    out.append(_figure_html(sobol_overview(ds, p.figs)))
+    level = float(ds["ST"].attrs.get("confidence_level", 0.95))
+    for r in rankings:
+        o = r.output
+        p.say(f"sobol {o}")
+        recs = sobol_figures(ds, p.figs, o, level)
+        out.append(f'<h3 id="sobol-{_e(o)}">{_e(o)} [{_e(r.unit or "-")}]: '
+                   f'{_e(ds[o].attrs.get("long_name", "") if o in ds else "")}</h3>')
+        out.append(f"<p>{_e(r.title)}.</p>")
+        header = r.header()
+        header.insert(2, "inputs")
+        rows = []
+        for row, cells in zip(r.rows, r.table(), strict=True):
+            cells.insert(2, ", ".join(row.inputs))
+            rows.append(cells)
+        out.append('<div class="wide">' + _table(header, rows, "num") + "</div>")
+        out.append("<ul>" + "".join(f"<li>{_e(n)}</li>" for n in r.notes) + "</ul>")
+        for key in ("indices", "s2", "convergence"):
+            if key in recs:
+                out.append(_figure_html(recs[key]))
+    return "".join(out)
+
+
+def _glance(rankings: list[OutputRanking]) -> str:
+    """One row per output: factors by decreasing ST, P(first) of the leader, the verdict, the second opinion."""
+    rows, outside = [], []
+    for r in rankings:
+        if not r.rows or not np.isfinite(r.rows[0].st):
+            rows.append([r.quantity, "no indices (see the notes)", "", "", ""])
             continue
-        order = np.argsort(-np.nan_to_num(st, nan=-np.inf))
-        f = [str(ds["factor"].values[j]) for j in order]
-        p1 = float(ds["rank_probability"].sel(output=o, factor=f[0]))
-        ranked = " > ".join(f"{name} ({st[j]:.2f})" for name, j in zip(f, order, strict=True))
-        rows.append([o, ranked, f"{f[0]}: {p1:.2f}", f"{float(np.nansum(ds['S1'].sel(output=o).values)):.2f}"])
-        hi = np.asarray(ds["ST_high"].sel(output=o).values, dtype=float)
-        lo = np.asarray(ds["S1_low"].sel(output=o).values, dtype=float)
-        if np.nanmax(hi) > 1.0 or np.nanmin(lo) < 0.0:
-            noisy.append(o)
-    text = _table(["output", "factors by total index ST", "P(first) of the leader", "sum of S1"], rows, "num")
-    if noisy:
-        text += (f'<div class="note">Intervals reaching outside [0, 1] ({_e(", ".join(noisy))}) show the '
-                 f"estimator's sampling noise at this N (heavy-tailed outputs); the ranking is still settled "
-                 f"where P(first) is close to 1. <code>gearuq run --extend</code> doubles N.</div>")
+        ranked = " > ".join(f"{row.factor} ({'noise' if row.st_verdict == 'noise' else fmt(row.st)})"
+                            for row in r.rows)
+        verdict = next((n for n in r.notes if n.startswith(("converged", "not converged"))), "")
+        second = next((n.split(";")[0].removeprefix("second opinion: ") for n in r.notes
+                       if n.startswith("second opinion")), "-")
+        rows.append([r.quantity, ranked, f"{r.rows[0].factor}: {fmt(r.rows[0].p_first)}",
+                     verdict.split(":")[0], second])
+        outside += [f"{r.quantity}: {n.split(': ', 1)[1]}" for n in r.notes if n.startswith("outside [0, 1]")]
+    text = _table(["analysed quantity", "factors by total index ST", "P(first) of the leader", "verdict",
+                   "second opinion"], rows, "num")
+    if outside:
+        text += ('<div class="note">Indices outside [0, 1] (a true index lies inside): '
+                 + _e("; ".join(outside)) + ". An estimate outside [0, 1] whose interval still reaches into it is "
+                 "sampling noise at this N; one whose whole interval lies outside is marked noise and not ranked. "
+                 "The verdicts say what N would settle them.</div>")
     return text
-
-
-def _ranking_table(p: Page, output: str, group_inputs: dict[str, list[str]]) -> str:
-    ds = p.ds
-    st = np.asarray(ds["ST"].sel(output=output).values, dtype=float)
-    order = np.argsort(-np.nan_to_num(st, nan=-np.inf))
-    rows = []
-    for rank, j in enumerate(order, start=1):
-        f = str(ds["factor"].values[j])
-        sel = {"output": output, "factor": f}
-        v = {k: float(ds[k].sel(sel)) for k in ("S1", "S1_low", "S1_high", "ST", "ST_low", "ST_high",
-                                                 "rank_probability")}
-        rows.append([rank, f, ", ".join(group_inputs.get(f, [f])), f"{v['ST']:.3f}",
-                     f"[{v['ST_low']:.3f}, {v['ST_high']:.3f}]", f"{v['S1']:.3f}",
-                     f"[{v['S1_low']:.3f}, {v['S1_high']:.3f}]", f"{v['rank_probability']:.2f}"])
-    s1sum = float(np.nansum(ds["S1"].sel(output=output).values))
-    return (_table(["rank", "factor", "inputs", "ST", "ST interval", "S1", "S1 interval", "P(first)"], rows, "num")
-            + f"<p>Sum of S1 = {s1sum:.3f} (1 − sum: share of the variance due to interactions).</p>")

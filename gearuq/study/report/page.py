@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ...physics.params import ModelConfig
-from ..factors import factor_inputs
+from ..factors import declares_groups, dependence_lines, factor_inputs
 from ..status import Status, status_counts
 from .figures.style import FigureSet
 from .html import Raw as _Raw
@@ -67,13 +67,15 @@ def summary(p: Page) -> str:
     design = a.get("design", "?")
     n_text = str(a.get("samples")) if design in ("sobol", "lhs", "mc", "morris") else "- (grid)"
     group_text = ""
-    if a.get("groups"):
+    if declares_groups(p.ds):
         group_text = "; ".join(f"{g} = {', '.join(v)}" for g, v in factor_inputs(p.ds).items())
+    dependence = "; ".join(dependence_lines(p.ds))
     rows = [
         ("study", a.get("study_name", "")), ("design", design), ("base samples N", n_text),
         ("evaluated samples", f"{p.status.size} ({c['ok']} ok, {c['failed']} failed, {c['invalid']} invalid, "
                               f"{c['pending']} pending)"),
         ("factors", ", ".join(a.get("factors", []))), ("groups", group_text or "-"),
+        ("dependent inputs", dependence or "none: every input independent"),
         ("inputs", ", ".join(p.inputs)), ("analysed outputs", ", ".join(p.analysed)),
         ("seed", f"{a.get('seed')} (design {a.get('design_seed', '-')}, bootstrap {a.get('bootstrap_seed', '-')})"),
         ("model", a.get("model", "")), ("preset", a.get("preset") or "-"),

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ..factors import dependence_lines
 from ..status import Status
-from .figures.study import histogram_figure, scatter_figure
+from .figures.study import histogram_figure, roughness_figure, scatter_figure
 from .html import escape as _e
 from .html import figure_html as _figure_html
 from .html import table as _table
@@ -22,10 +23,15 @@ def section(p: Page) -> str:
     out: list[str] = []
     inputs = {name: np.asarray(ds[name].values, dtype=float) for name in p.varying if name in ds}
     input_units = {name: p.unit(name) for name in inputs}
-    log_inputs = {name for name in inputs if "loguniform" in str(ds[name].attrs.get("distribution", ""))}
+    log_inputs = {name for name in inputs if any(w in str(ds[name].attrs.get(k, "")) for k in ("distribution",
+                                                                                              "dependence")
+                                                 for w in ("loguniform", "log-normal"))}
     finite_rows = {o: np.asarray(ds[o].values, dtype=float) for o in p.scalar}
     if p.a.get("design") == "grid" and inputs:
         out.append(_grid_table(p, inputs, finite_rows))
+    rough = _roughness(p)
+    if rough:
+        out.append(rough)
     if not p.scalar:
         out.append("<p>No scalar analysed outputs to plot.</p>")
         return "".join(out)
@@ -62,3 +68,26 @@ def _grid_table(p: Page, inputs: dict[str, NDArray[np.float64]], outputs: dict[s
         rows.append(row)
     return ("<h3>Grid</h3><p>Every sample of the grid with its scalar outputs (units as in the header).</p>"
             '<div class="wide">' + _table(header, rows, "num") + "</div>")
+
+
+def _roughness(p: Page) -> str:
+    """The sampled roughness over the Table 2 calibration (gear chain studies that sample D and G, or Ra)."""
+    ds = p.ds
+    if p.config is None or p.a.get("design") == "grid":
+        return ""
+    if "D" in p.varying and "G" in p.varying:
+        D, G = np.asarray(ds["D"].values, dtype=float), np.asarray(ds["G"].values, dtype=float)
+    elif "Ra" in p.varying:
+        from ...physics.surface import fractal_parameters_from_ra
+
+        D, G = fractal_parameters_from_ra(np.asarray(ds["Ra"].values, dtype=float),
+                                          extrapolate=p.config.settings.ra_extrapolation)
+    else:
+        return ""
+    p.say("roughness samples")
+    rec = roughness_figure(p.figs, D, G, p.status.astype(np.int8), p.config.settings.ra_extrapolation)
+    lines = [f"<li>{_e(line)}</li>" for line in dependence_lines(ds)]
+    text = ("<h3>Sampled roughness and the Table 2 grades</h3>"
+            + (f"<p>Dependent inputs:</p><ul>{''.join(lines)}</ul>" if lines else "")
+            + _figure_html(rec))
+    return text

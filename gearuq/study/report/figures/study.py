@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ...ranking import METHOD_NAMES, fmt, level_text
 from ...status import Status
 from ..labels import quantity_label, short_name, unit_scale
 from .style import COLORS, RASTER_POINTS, STATUS_COLORS, FigureRecord, FigureSet, errorbar, log_axis, new_figure
@@ -16,21 +17,34 @@ if TYPE_CHECKING:
     import xarray as xr
 
 __all__ = ["sobol_figures", "sobol_overview", "morris_figure", "moments_figures", "scatter_figure",
-           "histogram_figure"]
+           "histogram_figure", "roughness_figure"]
 
 
 def _values(ds: xr.Dataset, name: str, **sel: Any) -> NDArray[np.float64]:
     return np.asarray(ds[name].sel(sel).values, dtype=np.float64)
 
 
+def _quantity(ds: xr.Dataset, output: str) -> str:
+    if "quantity" in ds.coords:
+        return str(ds["quantity"].sel(output=output).values)
+    return output
+
+
 def sobol_figures(ds: xr.Dataset, figs: FigureSet, output: str, level: float) -> dict[str, FigureRecord]:
-    """Figures of one output of a Sobol' analysis: indices with intervals and P(first), S2, convergence."""
+    """Figures of one output of a Sobol' analysis: indices with intervals, P(first) and the second opinion; S2;
+    convergence (indices and half-widths against N)."""
     factors = [str(f) for f in ds["factor"].values]
     x = np.arange(len(factors))
     sel = {"output": output}
+    pct = level_text(level)
+    quantity = _quantity(ds, output)
     s1, st = _values(ds, "S1", **sel), _values(ds, "ST", **sel)
     out: dict[str, FigureRecord] = {}
-    fig, axes = new_figure(1, 2, width=7.2, height=3.3, gridspec_kw={"width_ratios": [3, 2]})
+    second = "second_opinion" in ds
+    method = METHOD_NAMES.get(str(ds["second_opinion"].attrs.get("method", "")), "") if second else ""
+    ncols = 3 if method else 2
+    fig, axes = new_figure(1, ncols, width=7.2 if ncols == 2 else 9.6, height=3.3,
+                           gridspec_kw={"width_ratios": [3, 2] + ([2] if method else [])})
     ax = axes[0, 0]
     w = 0.38
     ax.bar(x - w / 2, np.nan_to_num(s1), w, yerr=errorbar(s1, _values(ds, "S1_low", **sel),
@@ -47,9 +61,10 @@ def sobol_figures(ds: xr.Dataset, figs: FigureSet, output: str, level: float) ->
     ax.set_xticks(x, factors)
     ax.set_ylim(min(0.0, float(np.nanmin(np.append(_values(ds, "S1_low", **sel), 0.0)))) - 0.02, top * 1.15 + 0.02)
     ax.axhline(0.0, color="black", lw=0.6)
+    ax.axhline(1.0, color="grey", lw=0.6, ls=":")
     ax.set_xlabel("factor")
     ax.set_ylabel("Sobol' index [-]")
-    ax.set_title(f"S1 and ST, {level:.0%} bootstrap percentile intervals")
+    ax.set_title(f"S1 and ST, {pct} bootstrap percentile intervals")
     ax.legend(loc="upper right")
     ax = axes[0, 1]
     p = _values(ds, "rank_probability", **sel)
@@ -62,11 +77,29 @@ def sobol_figures(ds: xr.Dataset, figs: FigureSet, output: str, level: float) ->
     ax.set_xlabel("factor")
     ax.set_ylabel("P(ranked first by ST) [-]")
     ax.set_title("probability of ranking first")
-    fig.suptitle(f"Sobol' indices of {short_name(output)} ({output})")
-    out["indices"] = figs.save(fig, f"sobol_{output}",
-                               f"First-order (S1) and total (ST) Sobol' indices of {output} for each factor, with "
-                               f"{level:.0%} bootstrap percentile intervals (#k: rank by ST); right: share of "
-                               f"bootstrap resamples in which each factor has the largest ST.")
+    if method:
+        ax = axes[0, 2]
+        v = _values(ds, "second_opinion", **sel)
+        ax.bar(x, np.nan_to_num(v), 0.6, color=[COLORS[4]] * len(x),
+               yerr=errorbar(v, _values(ds, "second_opinion_low", **sel), _values(ds, "second_opinion_high", **sel)),
+               capsize=3)
+        threshold = float(ds["second_opinion_threshold"].sel(sel))
+        if np.isfinite(threshold):
+            ax.axhline(threshold, color="grey", lw=0.8, ls="--", label="cannot be told from 0 below")
+            ax.legend(loc="upper right")
+        ax.set_xticks(x, factors)
+        ax.set_ylim(0.0, max(1.05 * float(np.nanmax(np.append(_values(ds, "second_opinion_high", **sel), 0.1))),
+                             0.1))
+        ax.set_xlabel("factor")
+        ax.set_ylabel(f"{method} index [-]")
+        ax.set_title(f"second opinion: {method}")
+    fig.suptitle(f"Sobol' indices of {quantity} ({short_name(output)})")
+    caption = (f"First-order (S1) and total (ST) Sobol' indices of {quantity} for each factor, with {pct} bootstrap "
+               f"percentile intervals (#k: rank by ST; dotted: 1, the largest a true index can be); middle: share of "
+               f"bootstrap resamples in which each factor has the largest ST")
+    if method:
+        caption += f"; right: the moment-independent {method} index of each factor, with its {pct} interval"
+    out["indices"] = figs.save(fig, f"sobol_{output}", caption + ".")
     if "S2" in ds:
         s2 = np.asarray(ds["S2"].sel(sel).values, dtype=np.float64)
         s2c = np.asarray(ds["S2_conf"].sel(sel).values, dtype=np.float64)
@@ -86,36 +119,67 @@ def sobol_figures(ds: xr.Dataset, figs: FigureSet, output: str, level: float) ->
         ax.grid(False)
         ax.set_xlabel("factor")
         ax.set_ylabel("factor")
-        ax.set_title(f"second-order indices S2 of {output}")
+        ax.set_title(f"second-order indices S2 of {quantity}")
         fig.colorbar(im, ax=ax, label="S2 [-]", shrink=0.85)
         out["s2"] = figs.save(fig, f"sobol_s2_{output}",
-                              f"Second-order Sobol' indices S2 of {output} for each pair of factors (upper "
-                              f"triangle; ± the half-width of the normal-approximation interval).")
+                              f"Second-order Sobol' indices S2 of {quantity} for each pair of factors (upper "
+                              f"triangle; ± the half-width of SALib's {pct} normal-approximation interval).")
     if "S1_convergence" in ds and "convergence_base_samples" in ds:
-        n = np.asarray(ds["convergence_base_samples"].values, dtype=float)
-        fig, axes = new_figure(1, 2, width=7.2, height=3.2, sharey=True)
-        for k, (name, ax) in enumerate(zip(("S1", "ST"), axes[0], strict=True)):
-            conv = np.asarray(ds[f"{name}_convergence"].sel(sel).values, dtype=np.float64)
-            est = _values(ds, name, **sel)
-            bars = errorbar(est, _values(ds, f"{name}_low", **sel), _values(ds, f"{name}_high", **sel))
-            for j, f in enumerate(factors):
-                c = COLORS[j % len(COLORS)]
-                ax.plot(n, conv[:, j], "o-", color=c, label=f)
-                ax.errorbar([n[-1] * (1.06 + 0.05 * j)], [est[j]], yerr=bars[:, j:j + 1], fmt="none", ecolor=c,
-                            capsize=3, lw=1.0)
-            ax.set_xscale("log", base=2)
-            ax.set_xticks(n, [f"{int(v)}" for v in n])
-            ax.minorticks_off()
-            ax.set_xlabel("base samples N of the nested prefix")
-            ax.set_ylabel(f"{name} [-]")
-            ax.set_title(f"{name} against N" + (" (bars: interval at full N)" if k == 0 else ""))
-        axes[0, 0].legend(loc="best")
-        fig.suptitle(f"Convergence of the Sobol' indices of {output}")
-        out["convergence"] = figs.save(fig, f"sobol_convergence_{output}",
-                                       f"S1 and ST of {output} computed from the nested prefixes of the design "
-                                       f"(N/8 ... N base samples); the bars beside the last point are the "
-                                       f"{level:.0%} percentile intervals at full N.")
+        out["convergence"] = _convergence_figure(ds, figs, output, factors, pct, quantity)
     return out
+
+
+def _convergence_figure(ds: xr.Dataset, figs: FigureSet, output: str, factors: list[str], pct: str,
+                        quantity: str) -> FigureRecord:
+    sel = {"output": output}
+    n = np.asarray(ds["convergence_base_samples"].values, dtype=float)
+    target = float(ds["ST"].attrs.get("target_halfwidth", 0.05))
+    fig, axes = new_figure(1, 3, width=9.6, height=3.2)
+    for k, (name, ax) in enumerate(zip(("S1", "ST"), axes[0][:2], strict=True)):
+        conv = np.asarray(ds[f"{name}_convergence"].sel(sel).values, dtype=np.float64)
+        est = _values(ds, name, **sel)
+        bars = errorbar(est, _values(ds, f"{name}_low", **sel), _values(ds, f"{name}_high", **sel))
+        for j, f in enumerate(factors):
+            c = COLORS[j % len(COLORS)]
+            ax.plot(n, conv[:, j], "o-", color=c, label=f)
+            ax.errorbar([n[-1] * (1.06 + 0.05 * j)], [est[j]], yerr=bars[:, j:j + 1], fmt="none", ecolor=c,
+                        capsize=3, lw=1.0)
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(n, [f"{int(v)}" for v in n])
+        ax.minorticks_off()
+        ax.set_xlabel("base samples N of the nested prefix")
+        ax.set_ylabel(f"{name} [-]")
+        ax.set_title(f"{name} against N" + (" (bars: interval at full N)" if k == 0 else ""))
+    axes[0, 0].legend(loc="best")
+    ax = axes[0, 2]
+    for name, marker in (("S1", "s--"), ("ST", "o-")):
+        key = f"{name}_convergence_halfwidth"
+        if key not in ds:
+            continue
+        hw = np.asarray(ds[key].sel(sel).values, dtype=np.float64)
+        for j, f in enumerate(factors):
+            if np.isfinite(hw[:, j]).any() and np.nanmax(hw[:, j]) > 0:
+                ax.plot(n, hw[:, j], marker, color=COLORS[j % len(COLORS)], label=f"{name} {f}", ms=3)
+    worst = float(np.nanmax(np.concatenate([np.asarray(ds[f"{k}_halfwidth"].sel(sel).values, dtype=float)
+                                            for k in ("S1", "ST")])))
+    if np.isfinite(worst) and worst > 0:
+        grid = np.array([n[0], max(n[-1], n[-1] * (worst / target) ** 2)])
+        ax.plot(grid, worst * np.sqrt(n[-1] / grid), color="black", lw=0.8, ls=":", label="N^-1/2 from the last")
+    ax.axhline(target, color=COLORS[3], lw=1.0, label=f"target {fmt(target)}")
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(n, [f"{int(v)}" for v in n])
+    ax.minorticks_off()
+    log_axis(ax, "y")
+    ax.set_xlabel("base samples N")
+    ax.set_ylabel(f"half-width of the {pct} interval [-]")
+    ax.set_title("half-widths against N")
+    ax.legend(loc="best", fontsize=6.5, ncol=2)
+    fig.suptitle(f"Convergence of the Sobol' indices of {quantity}")
+    return figs.save(fig, f"sobol_convergence_{output}",
+                     f"S1 and ST of {quantity} computed from the nested prefixes of the design (N/8 ... N base "
+                     f"samples; the bars beside the last point are the {pct} percentile intervals at full N); right: "
+                     f"the half-width of each index's {pct} interval against N, with the target and the N^-1/2 line "
+                     f"through the largest one at full N, which gives the N an index needs.")
 
 
 def sobol_overview(ds: xr.Dataset, figs: FigureSet) -> FigureRecord:
@@ -133,10 +197,10 @@ def sobol_overview(ds: xr.Dataset, figs: FigureSet) -> FigureRecord:
             ax.text(j, i, f"{st[i, j]:.2f}\nP1 {p[i, j]:.2f}", ha="center", va="center", fontsize=7,
                     color="black" if dark else "white")
     ax.set_xticks(range(len(factors)), factors)
-    ax.set_yticks(range(len(outputs)), outputs)
     ax.grid(False)
     ax.set_xlabel("factor")
     ax.set_ylabel("output")
+    ax.set_yticks(range(len(outputs)), [_quantity(ds, o) for o in outputs])
     ax.set_title("total Sobol' index ST (P1: probability of ranking first)")
     fig.colorbar(im, ax=ax, label="ST [-]")
     return figs.save(fig, "sobol_overview", "Total Sobol' index ST of each factor for each analysed output, with "
@@ -299,3 +363,57 @@ def histogram_figure(figs: FigureSet, outputs: dict[str, NDArray[np.float64]], u
     return figs.save(fig, "histograms", "Histograms of the scalar outputs over every evaluated sample with finite "
                                         "outputs (ok and invalid stacked; for Sobol' designs these include the "
                                         "A, B and AB matrices of the Saltelli scheme).")
+
+
+def roughness_figure(figs: FigureSet, D: NDArray[np.float64], G: NDArray[np.float64], status: NDArray[np.int8],
+                     ra_extrapolation: bool = False) -> FigureRecord:
+    """The sampled roughness (D, G) over the Table 2 calibration curve, and the RMS roughness it implies against
+    Table 2's grades: where the samples lie relative to real surfaces."""
+    from ....physics.params import TABLE2_D, TABLE2_G, TABLE2_RA_UM
+    from ....physics.surface import fractal_parameters_from_ra, wm_rms_closed_form
+
+    ok = np.isfinite(D) & np.isfinite(G)
+    D, G, status = D[ok], G[ok], status[ok]
+    rq = wm_rms_closed_form(D, G) * 1e6
+    rq_rows = wm_rms_closed_form(np.array(TABLE2_D), np.array(TABLE2_G)) * 1e6
+    fig, axes = new_figure(1, 2, width=7.6, height=3.4)
+    ax = axes[0, 0]
+    n = D.size
+    masks = _status_masks(status)
+    for st, m in masks.items():
+        if m.any():
+            ax.scatter(D[m], G[m], s=3.0 if n > 2000 else 8.0, color=STATUS_COLORS[st], alpha=0.4, linewidths=0,
+                       rasterized=n > RASTER_POINTS, label=f"samples, {st} ({int(m.sum())})")
+    ra = np.geomspace(TABLE2_RA_UM[0], TABLE2_RA_UM[-1], 200)
+    d_cal, g_cal = fractal_parameters_from_ra(ra)
+    ax.plot(d_cal, g_cal, color="black", lw=1.2, label="Table 2 calibration, Ra 0.4 ... 3.2 µm")
+    ax.plot(TABLE2_D, TABLE2_G, "D", color="black", ms=5, label="Table 2 rows")
+    for d, g, r in zip(TABLE2_D, TABLE2_G, TABLE2_RA_UM, strict=True):
+        ax.annotate(f"Ra {r:g}", (d, g), xytext=(5, 3), textcoords="offset points", fontsize=7.5)
+    log_axis(ax, "y")
+    ax.set_xlabel("fractal dimension D [-]")
+    ax.set_ylabel("fractal scale G [m]")
+    ax.set_title("sampled (D, G) over the Table 2 calibration")
+    ax.legend(loc="upper right", fontsize=6.5, markerscale=2.0)
+    ax = axes[0, 1]
+    bins = np.geomspace(max(float(rq.min()), 1e-4) * 0.9, float(rq.max()) * 1.1, 40)
+    ax.hist(rq, bins=bins, color=COLORS[0], alpha=0.8, label=f"samples ({n})")
+    for r_row, ra_row in zip(rq_rows, TABLE2_RA_UM, strict=True):
+        ax.axvline(r_row, color="black", lw=0.8, ls="--")
+        ax.annotate(f"Ra {ra_row:g}", (r_row, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
+                    textcoords="offset points", fontsize=7.5)
+    log_axis(ax, "x")
+    rough = float(np.mean(rq > rq_rows[-1]))
+    smooth = float(np.mean(rq < rq_rows[0]))
+    ax.set_xlabel("RMS roughness R_q (phase average, closed form) [µm]")
+    ax.set_ylabel("samples")
+    ax.set_title(f"{100 * rough:.1f} % rougher than Ra 3.2, {100 * smooth:.1f} % smoother than Ra 0.4")
+    fig.suptitle("Sampled surface roughness against the paper's Table 2 grades")
+    return figs.save(fig, "roughness_samples",
+                     "Left: the fractal parameters (D, G) of every evaluated sample over the Table 2 calibration "
+                     "curve (D and log G piecewise linear in log Ra, exact at the four rows); right: the RMS "
+                     "roughness those samples imply (closed-form phase average of the W-M profile) against that of "
+                     f"the four Table 2 grades (dashed): {100 * rough:.1f} % of the samples are rougher than the "
+                     f"roughest grade (Ra 3.2 µm, R_q {rq_rows[-1]:.3f} µm), {100 * smooth:.1f} % smoother than the "
+                     "smoothest (Ra 0.4 µm)" + (" (the calibration is extrapolated beyond 0.4-3.2 µm)"
+                                                  if ra_extrapolation else "") + ".")
