@@ -66,3 +66,36 @@ def interrupted_on_second_call(inputs):
     if _CALLS == 2:
         raise KeyboardInterrupt
     return {"y": 2.0 * inputs["x1"] + inputs["x2"]}
+
+
+def _count(inputs):
+    """Append the batch size of this call to the file named by GEARUQ_TEST_CALLS (one line per call)."""
+    path = os.environ.get("GEARUQ_TEST_CALLS")
+    if path:
+        with open(path, "a") as f:
+            f.write(f"{len(next(iter(inputs.values())))}\n")
+
+
+G_A = (0.0, 1.0, 4.5, 9.0, 99.0)
+
+
+def gfunction(inputs):
+    """Sobol's G-function with a = (0, 1, 4.5, 9, 99) over x1..x5 ~ U(0, 1); counts its calls."""
+    _count(inputs)
+    y = np.ones(len(inputs["x1"]))
+    for i, a in enumerate(G_A, start=1):
+        y = y * (np.abs(4.0 * inputs[f"x{i}"] - 2.0) + a) / (1.0 + a)
+    return {"y": y}
+
+
+def counted_ishigami(inputs, a=7.0, b=0.1):
+    """The Ishigami function, counting its calls."""
+    _count(inputs)
+    return ishigami(inputs, a, b)
+
+
+def linear_sum(inputs):
+    """y = x1 + x2 + x3 (the closed form of grouped indices with dependent inputs); also its log and a value that
+    can be <= 0 for the transform tests."""
+    y = inputs["x1"] + inputs["x2"] + inputs["x3"]
+    return {"y": y, "e": np.exp(y)}
