@@ -231,7 +231,10 @@ def test_studies_and_examples_pass_the_json_schema_and_broken_ones_do_not():
         with pytest.raises(StudyError):  # gearuq's own checks refuse it too
             schema.parse_study(tomli_w_dumps(doc))
     doc = json.loads(json.dumps(base))
-    doc["inputs"]["D"]["bounds_"] = [1.4, 1.6]
+    next(iter(doc["inputs"].values()))["bounds_"] = [1.4, 1.6]  # a misspelt key of an input (the main study's Ra)
+    assert list(validator.iter_errors(doc))
+    doc = json.loads(json.dumps(base))
+    doc["groups"]["roughness"]["D_scater"] = 0.01  # and of a group's joint distribution
     assert list(validator.iter_errors(doc))
 
 

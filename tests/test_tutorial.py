@@ -92,11 +92,14 @@ def test_tutorial_runs_verbatim_in_a_clean_copy(tmp_path):
     def archive(path: str):
         return xr.open_zarr(copy / path, consolidated=False)
 
-    # the main job and its ranking
+    # the main job, its rounds (N = 1024, then 2048: the budget) and its ranking
     main_job = archive("results/sobol.zarr")
-    assert main_job.sizes["sample"] == 8192 and np.all(main_job["status"].values == 1)
+    assert main_job.sizes["sample"] == 10240 and np.all(main_job["status"].values == 1)
+    assert [r["samples"] for r in main_job.attrs["convergence_rounds"]] == [1024, 2048]
+    assert main_job.attrs["convergence_stop"]["reason"] in ("evaluations", "time")
     assert "ranking by total index ST" in output_of("python -m gearuq run studies/sobol.toml")
-    assert "groups: roughness = D, G; load = torque; wear = meshing_count" in output_of("gearuq show results/sobol")
+    assert "groups: roughness = Ra, D, G; load = torque; wear = meshing_count" in output_of("gearuq show results/sobol")
+    assert "stopped at N = 2048" in output_of("gearuq show results/sobol")
     # the report
     assert (copy / "results" / "report" / "sobol" / "index.html").is_file()
     # the changed distribution, and the refused one
@@ -116,15 +119,20 @@ def test_tutorial_runs_verbatim_in_a_clean_copy(tmp_path):
         assert np.array_equal(cluster[name].values, local[name].values[:n]), name
     # the interrupted run, resumed
     resumed = archive("results/my_long.zarr")
-    assert resumed.sizes["sample"] == 1024 and np.all(resumed["status"].values == 1)
+    assert resumed.sizes["sample"] == 640 and np.all(resumed["status"].values == 1)
     assert any("--resume" in r["command"] for r in resumed.attrs["runs"])
     # the extension
-    assert local.attrs["samples"] == 128 and local.sizes["sample"] == 1024 and np.all(local["status"].values == 1)
-    assert [e["to"] for e in local.attrs["extensions"]] == [1024]
-    assert "extended: 512 -> 1024 samples" in output_of("--extend")
+    assert local.attrs["samples"] == 128 and local.sizes["sample"] == 640 and np.all(local["status"].values == 1)
+    assert [e["to"] for e in local.attrs["extensions"]] == [640]
+    assert "extended: 320 -> 640 samples" in output_of("--extend")
+    # the re-analysis: stored with its settings, nothing evaluated
+    reanalysed = output_of("gearuq analyse results/my_study.zarr")
+    assert "90 % bootstrap percentile intervals" in reanalysed and "Sobol' indices of log(imf1_max)" in reanalysed
+    assert local["ST"].attrs["confidence_level"] == 0.9 and local.attrs["runs"][-1]["evaluated"] == 320
     # verify, plan, export, the notebook
     assert "results/my_study.zarr: ok;" in output_of("gearuq verify")
-    assert "evaluations      8192" in output_of("gearuq plan")
+    assert "evaluations      5120" in output_of("gearuq plan")
     for name in ("my_study_samples.csv", "my_study_indices.csv", "my_study.nc"):
         assert (copy / "exported" / name).is_file(), name
     assert "mean vibration_max of the ok samples" in output_of("xr.open_zarr")
+    assert "ST_verdict" in output_of("gearuq.analyse(ds")

@@ -339,8 +339,8 @@ def reanalyse(path: str | Path, changes: Mapping[str, Any], *, command: str = ""
             if not decision.stop:
                 decision = Decision(True, "reanalysed", decision.next_samples)
             attrs.update(round_attributes(arch.attrs.get("convergence_rounds", []), study, state, decision, 0.0))
-        history = list(arch.attrs.get("analyses", [])) + [{"at": now(), "command": command,
-                                                           "changes": dict(changes)}]
-        attrs["analyses"] = history
+        changed = ", ".join(f"{k} = {v!r}" for k, v in changes.items()) or "the stored settings"
+        attrs["history"] = (str(arch.attrs.get("history", "")) + f"\n{now()} re-analysed ({changed}) by: "
+                            f"{command or 'gearuq.study.run.reanalyse'}").lstrip("\n")
         store_analysis(arch, result.dataset, attrs)
     return result

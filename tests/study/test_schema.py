@@ -34,19 +34,25 @@ def problems(text):
     return err.value
 
 
-@pytest.mark.parametrize("name", ["sobol", "sobol_inputs", "sobol_ra", "paper"])
+@pytest.mark.parametrize("name", ["sobol", "sobol_box", "sobol_inputs", "sobol_ra", "paper"])
 def test_committed_studies_validate(name):
     study = load_study(ROOT / "studies" / f"{name}.toml")
     assert study.name == name
-    expected = {"sobol": 8192, "sobol_inputs": 10240, "sobol_ra": 8192, "paper": 16}[name]
+    # the main job and its box variant: the first round of N = 1024 without second order, rounds up to N = 4096
+    expected = {"sobol": 5120, "sobol_box": 5120, "sobol_inputs": 10240, "sobol_ra": 8192, "paper": 16}[name]
     assert study.n_evaluations == expected
 
 
 def test_main_study_groups_and_factors():
     s = load_study(ROOT / "studies" / "sobol.toml")
     assert s.factors == ("roughness", "load", "wear")
-    assert s.groups == ("roughness", "roughness", "load", "wear")
-    assert s.model.fixed == {"contact_loss": True} and s.second_order
+    assert s.groups == ("roughness", "roughness", "roughness", "load", "wear")  # Ra, then D and G from it
+    assert s.factor_inputs == {"roughness": ["Ra", "D", "G"], "load": ["torque"], "wear": ["meshing_count"]}
+    assert s.joints["roughness"].kind == "table2" and [i.name for i in s.inputs if i.latent] == ["Ra"]
+    assert s.model.fixed == {"contact_loss": True} and not s.second_order
+    assert s.analysis.has_budget and s.analysis.max_evaluations == 20480 and s.analysis.target_halfwidth == 0.05
+    box = load_study(ROOT / "studies" / "sobol_box.toml")
+    assert box.groups == ("roughness", "roughness", "load", "wear") and not box.joints
     assert load_study(ROOT / "studies" / "sobol_inputs.toml").factors == ("D", "G", "torque", "meshing_count")
 
 
@@ -224,17 +230,18 @@ def test_a_new_key_is_one_row_of_the_key_table(monkeypatch):
 
     from gearuq.study.schema import keys, parse, render
 
-    row = keys.Key("analysis", "target_halfwidth", keys.Number(0.0, 1.0, lo_open=True, hi_open=True, example="0.05"),
+    # (an example key that does not exist; target_halfwidth, the original example, is a real key now)
+    row = keys.Key("analysis", "example_tolerance", keys.Number(0.0, 1.0, lo_open=True, hi_open=True, example="0.05"),
                    None, "largest acceptable half-width of any index interval", default_doc="none")
     sections = tuple(dataclasses.replace(s, keys=s.keys + (row,)) if s.name == "analysis" else s
                      for s in keys.SECTIONS)
     monkeypatch.setattr(parse, "SECTIONS", sections)
     monkeypatch.setattr(render, "SECTIONS", sections)
-    assert parse_study(BASE + "[analysis]\ntarget_halfwidth = 0.05\n")  # known: no 'unknown key'
-    msg = str(problems(BASE + "[analysis]\ntarget_halfwidth = 2\n"))
-    assert "[analysis.target_halfwidth] must be between 0 and 1 (exclusive); got 2; allowed: e.g. 0.05" in msg
-    msg = str(problems(BASE + "[analysis]\ntarget_halfwidt = 0.05\n"))
-    assert "[analysis.target_halfwidt] unknown key; allowed: did you mean 'target_halfwidth'?" in msg
-    assert "| `target_halfwidth` | number | none | strictly between 0 and 1 |" in render.markdown_tables()
-    prop = render.json_schema()["properties"]["analysis"]["properties"]["target_halfwidth"]
+    assert parse_study(BASE + "[analysis]\nexample_tolerance = 0.05\n")  # known: no 'unknown key'
+    msg = str(problems(BASE + "[analysis]\nexample_tolerance = 2\n"))
+    assert "[analysis.example_tolerance] must be between 0 and 1 (exclusive); got 2; allowed: e.g. 0.05" in msg
+    msg = str(problems(BASE + "[analysis]\nexample_toleranc = 0.05\n"))
+    assert "[analysis.example_toleranc] unknown key; allowed: did you mean 'example_tolerance'?" in msg
+    assert "| `example_tolerance` | number | none | strictly between 0 and 1 |" in render.markdown_tables()
+    prop = render.json_schema()["properties"]["analysis"]["properties"]["example_tolerance"]
     assert prop["exclusiveMinimum"] == 0.0 and prop["exclusiveMaximum"] == 1.0

@@ -167,7 +167,8 @@ def test_analyse_recomputes_under_new_settings_without_evaluating(write_study, t
     assert after["ST"].attrs["confidence_level"] == 0.9 and after["ST"].attrs["transform"]["z"] == "rank"
     assert list(after["quantity"].values) == ["y", "rank(z)"]
     assert after.attrs["analysis_settings"]["transform"] == {"z": "rank"}
-    assert after.attrs["analyses"][-1]["changes"] == {"confidence_level": 0.9, "transform.z": "rank"}
+    assert "re-analysed (confidence_level = 0.9, transform.z = 'rank') by: python -m gearuq analyse" in \
+        after.attrs["history"].splitlines()[-1]
     assert len(calls.read_text().split()) == evaluated
     assert main(["verify", str(archive)]) == 0  # verify recomputes with the stored settings
     assert main(["analyse", str(archive), "--set", "analysis.second_order=1"]) == 2
