@@ -98,10 +98,10 @@ class OutputRanking:
 
     def header(self) -> list[str]:
         pct = level_text(self.level)
-        head = ["rank", "factor", "ST", f"ST {pct} interval", "ST verdict", "S1", f"S1 {pct} interval",
+        head = ["rank", "factor", "ST", f"ST interval ({pct})", "ST verdict", "S1", f"S1 interval ({pct})",
                 "S1 verdict", "P(first)"]
         if self.method:
-            head += [METHOD_NAMES[self.method], f"{METHOD_NAMES[self.method]} {pct} interval"]
+            head += [METHOD_NAMES[self.method], f"{METHOD_NAMES[self.method]} interval ({pct})"]
         return head
 
     def table(self) -> list[list[str]]:
@@ -205,8 +205,9 @@ def _notes(ds: Any, o: int, factors: list[str], r: OutputRanking) -> tuple[list[
         for k, v, lo, hi, label in (("ST", row.st, row.st_low, row.st_high, row.st_verdict),
                                     ("S1", row.s1, row.s1_low, row.s1_high, row.s1_verdict)):
             if np.isfinite(v) and (v > 1.0 or v < 0.0 or label == "noise"):
-                what = ("noise: its interval lies outside [0, 1], not a result" if label == "noise" else
-                        "sampling noise at this N")
+                side = "above 1" if v > 1.0 else "below 0"
+                what = (f"{side}, noise: its interval lies outside [0, 1], not a result" if label == "noise" else
+                        f"{side}: sampling noise at this N")
                 outside.append(f"{k} of {row.factor} {fmt(v)} [{fmt(lo)}, {fmt(hi)}] ({what})")
     if outside:
         notes.append("outside [0, 1] (a true index is not): " + "; ".join(outside))

@@ -336,3 +336,9 @@ def test_groups_list_their_members_when_a_constant_input_comes_first(write_study
 
     ds = xr.open_zarr(tmp_path / "res" / "cg.zarr", consolidated=False)
     assert factor_inputs(ds) == {"first": ["x1"], "second": ["x2"]}
+    assert ds.attrs["groups"] == {"first": ["x1"], "second": ["x2"]}  # stored once, as the mapping
+    from gearuq.study.report import make_report
+
+    page = make_report(tmp_path / "res" / "cg.zarr", tmp_path / "report", quiet=True).read_text()
+    assert "<th>groups</th><td>first = x1; second = x2</td>" in page
+    assert "<td>first</td><td>x1</td>" in page and "<td>second</td><td>x2</td>" in page  # the ranking's inputs

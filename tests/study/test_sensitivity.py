@@ -125,7 +125,7 @@ def test_a_confidence_level_of_80_percent_is_printed_and_stored_as_80_percent_ev
     archive = tmp_path / "res" / "lab.zarr"
     assert main(["show", str(archive)]) == 0
     shown = capsys.readouterr().out
-    assert "80 % bootstrap percentile intervals" in shown and "ST 80 % interval" in shown and "95 %" not in shown
+    assert "80 % bootstrap percentile intervals" in shown and "ST interval (80 %)" in shown and "95 %" not in shown
     ds = xr.open_zarr(archive, consolidated=False)
     for name in ("S1", "ST", "S1_low", "ST_high", "S1_verdict", "rank_probability", "second_opinion"):
         assert ds[name].attrs["confidence_level"] == 0.8, name
