@@ -58,6 +58,13 @@ def sobol_figures(ds: xr.Dataset, figs: FigureSet, output: str, level: float) ->
     for rank, j in enumerate(order, start=1):
         ax.annotate(f"#{rank}", (x[j] + w / 2, np.nan_to_num(_values(ds, "ST_high", **sel)[j], nan=0.0)),
                     xytext=(0, 3), textcoords="offset points", ha="center", fontsize=7.5)
+    for k, shift in (("S1", -w / 2), ("ST", w / 2)):  # an index that is noise is no result: crossed out
+        if f"{k}_verdict" in ds:
+            for j in np.nonzero(_values(ds, f"{k}_verdict", **sel) == 2)[0]:
+                ax.annotate("noise", (x[j] + shift, 0.0), xytext=(0, -12), textcoords="offset points",
+                            ha="center", fontsize=7, color=COLORS[3])
+                ax.plot([x[j] + shift - w / 2, x[j] + shift + w / 2], [0, np.nan_to_num(s1[j] if k == "S1" else st[j])],
+                        color=COLORS[3], lw=1.2)
     ax.set_xticks(x, factors)
     ax.set_ylim(min(0.0, float(np.nanmin(np.append(_values(ds, "S1_low", **sel), 0.0)))) - 0.02, top * 1.15 + 0.02)
     ax.axhline(0.0, color="black", lw=0.6)
