@@ -1,7 +1,7 @@
 """Regenerate the committed reports: ``python reports/build.py`` from the repository root (or anywhere).
 
 Runs ``studies/paper.toml`` (the paper's Ra x N grid, a few seconds) and
-``studies/sobol.toml`` (the main job, about 20 s on 2 cores) into
+``studies/sobol.toml`` (the main job, about 35 s on 2 cores) into
 ``results/reports/`` (replacing earlier archives there, never the main job's
 ``results/sobol.zarr``), then writes their reports into ``reports/paper/`` and
 ``reports/sobol/``. ``--only paper`` or ``--only sobol`` rebuilds one of them.

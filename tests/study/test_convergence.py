@@ -146,4 +146,4 @@ def test_the_budget_is_checked_against_the_first_round_and_the_safety_limit():
         parse_study(text)
     with pytest.raises(StudyError, match=r"\[analysis.target_halfwidth\] only applies to design 'sobol'"):
         parse_study(user_study_text(design="lhs", samples=64, analysis="target_halfwidth = 0.1"))
-    assert load_study(ROOT / "studies" / "sobol.toml").analysis.max_evaluations == 20480
+    assert load_study(ROOT / "studies" / "sobol.toml").analysis.max_evaluations == 10240

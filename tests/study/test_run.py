@@ -156,8 +156,8 @@ def test_export_netcdf_and_csv(small_sobol, tmp_path):
 
 def test_validate_and_show_commands(capsys, tmp_path):
     assert main(["validate", str(ROOT / "studies" / "sobol.toml")]) == 0
-    out = capsys.readouterr().out  # the main job: N = 1024 first order, then rounds up to N = 4096
-    assert "5120 evaluations; then rounds" in out and "up to 20480 evaluations" in out and "Table 2 roughness" in out
+    out = capsys.readouterr().out  # the main job: N = 1024 first order, then rounds up to N = 2048
+    assert "5120 evaluations; then rounds" in out and "up to 10240 evaluations" in out and "Table 2 roughness" in out
     bad = tmp_path / "bad.toml"
     bad.write_text("[study]\nname = 'x'\n")
     assert main(["validate", str(bad)]) == 2

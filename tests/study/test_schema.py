@@ -50,7 +50,7 @@ def test_main_study_groups_and_factors():
     assert s.factor_inputs == {"roughness": ["Ra", "D", "G"], "load": ["torque"], "wear": ["meshing_count"]}
     assert s.joints["roughness"].kind == "table2" and [i.name for i in s.inputs if i.latent] == ["Ra"]
     assert s.model.fixed == {"contact_loss": True} and not s.second_order
-    assert s.analysis.has_budget and s.analysis.max_evaluations == 20480 and s.analysis.target_halfwidth == 0.05
+    assert s.analysis.has_budget and s.analysis.max_evaluations == 10240 and s.analysis.target_halfwidth == 0.05
     box = load_study(ROOT / "studies" / "sobol_box.toml")
     assert box.groups == ("roughness", "roughness", "load", "wear") and not box.joints
     assert load_study(ROOT / "studies" / "sobol_inputs.toml").factors == ("D", "G", "torque", "meshing_count")
