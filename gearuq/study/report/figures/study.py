@@ -95,8 +95,8 @@ def sobol_figures(ds: xr.Dataset, figs: FigureSet, output: str, level: float) ->
             ax.axhline(threshold, color="grey", lw=0.8, ls="--", label="cannot be told from 0 below")
             ax.legend(loc="upper right")
         ax.set_xticks(x, factors)
-        ax.set_ylim(0.0, max(1.05 * float(np.nanmax(np.append(_values(ds, "second_opinion_high", **sel), 0.1))),
-                             0.1))
+        ax.set_ylim(0.0, max(1.3 * float(np.nanmax(np.append(_values(ds, "second_opinion_high", **sel), 0.1))),
+                             0.1))  # room for the legend above the bars
         ax.set_xlabel("factor")
         ax.set_ylabel(f"{method} index [-]")
         ax.set_title(f"second opinion: {method}")
@@ -401,7 +401,7 @@ def roughness_figure(figs: FigureSet, D: NDArray[np.float64], G: NDArray[np.floa
     ax.set_xlabel("fractal dimension D [-]")
     ax.set_ylabel("fractal scale G [m]")
     ax.set_title("sampled (D, G) over the Table 2 calibration")
-    ax.legend(loc="upper right", fontsize=6.5, markerscale=2.0)
+    ax.legend(loc="upper right", fontsize=6.5)
     ax = axes[0, 1]
     bins = np.geomspace(max(float(rq.min()), 1e-4) * 0.9, float(rq.max()) * 1.1, 40)
     ax.hist(rq, bins=bins, color=COLORS[0], alpha=0.8, label=f"samples ({n})")
