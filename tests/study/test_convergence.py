@@ -147,3 +147,25 @@ def test_the_budget_is_checked_against_the_first_round_and_the_safety_limit():
     with pytest.raises(StudyError, match=r"\[analysis.target_halfwidth\] only applies to design 'sobol'"):
         parse_study(user_study_text(design="lhs", samples=64, analysis="target_halfwidth = 0.1"))
     assert load_study(ROOT / "studies" / "sobol.toml").analysis.max_evaluations == 10240
+
+
+def test_a_raised_budget_continues_the_rounds_on_resume_and_a_lowered_target_in_analyse_does_not_evaluate(
+        write_study, tmp_path, monkeypatch):
+    calls = tmp_path / "calls.txt"
+    monkeypatch.setenv("GEARUQ_TEST_CALLS", str(calls))
+    text = user_study_text(name="grow", samples=16, chunk=64, resamples=100,
+                           analysis="target_halfwidth = 0.01\nmax_evaluations = 128\nsecond_opinion = \"none\"")
+    path = write_study(text, "grow.toml")
+    ds = run_study(path, out=tmp_path / "res", quiet=True)
+    assert ds.attrs["samples"] == 32 and ds.attrs["convergence_stop"]["reason"] == "evaluations"
+    path.write_text(text.replace("max_evaluations = 128", "max_evaluations = 512"))  # only [analysis] changed
+    ds = run_study(path, out=tmp_path / "res", quiet=True, resume=True)
+    assert [r["samples"] for r in ds.attrs["convergence_rounds"]] == [16, 32, 64, 128]
+    assert ds.attrs["convergence_stop"]["reason"] == "evaluations"
+    assert sum(len(line.split()) for line in calls.read_text().splitlines()) == ds.sizes["sample"] == 512
+    from gearuq.study.run import reanalyse
+
+    reanalyse(tmp_path / "res" / "grow.zarr", {"target_halfwidth": 0.4})
+    after = xr.open_zarr(tmp_path / "res" / "grow.zarr", consolidated=False)
+    assert after.attrs["convergence_stop"]["reason"] == "target" and after.sizes["sample"] == 512
+    assert sum(len(line.split()) for line in calls.read_text().splitlines()) == 512
