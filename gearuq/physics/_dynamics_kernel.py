@@ -1,8 +1,15 @@
 """numba-compiled RK4 kernel of :mod:`gearuq.physics.dynamics` (one sample at a time, state in registers).
 
-:func:`gearuq.physics.dynamics._simulate_numpy` is the plain numpy mirror of this
-kernel; a test compares the two. Statistics indices are those of
-:data:`gearuq.physics.dynamics.STATS`.
+:func:`gearuq.physics._dynamics_numpy.simulate_numpy` is the plain numpy mirror of this kernel; a
+test compares the two. Every array is addressed by the named indices of :mod:`._dynamics_layout`;
+the statistics of a piece and the refinement of a sub-step at the switching instants of the
+contact-loss force law are the shared scalar functions of :mod:`._dynamics_scalar`, compiled here.
+
+The common step of a sub-step is integrated in registers with the force law of the current piece.
+With contact loss it is checked at its stages and end (and, in free flight, on the cubic
+interpolant of the deflection for a grazing contact between them); only a sub-step that leaves its
+piece is handed to :func:`refine_substep`, which redoes it piece by piece. The step grid is the
+same for every sample.
 """
 
 from __future__ import annotations
@@ -10,96 +17,131 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .dynamics import N_STATS
-
-
-@numba.njit(cache=True, inline="always")
-def _force(k, c, d, dd, bl, contact_loss):
-    if not contact_loss:
-        return k * d + c * dd
-    if d > 0.0:
-        F = k * d + c * dd
-        return F if F > 0.0 else 0.0
-    if d < -bl:
-        F = k * (d + bl) + c * dd
-        return F if F < 0.0 else 0.0
-    return 0.0
-
-
-@numba.njit(cache=True, inline="always")
-def _hermite_extrema(d0, v0, d1, v1, h):
-    """min and max over [0, h] of the cubic Hermite interpolant of (d0, v0) -> (d1, v1)."""
-    lo = d0 if d0 < d1 else d1
-    hi = d0 if d0 > d1 else d1
-    if v0 * v1 < 0.0:
-        # p(s) = a s^3 + b s^2 + c s + d0 on s in [0, 1], with derivatives scaled by h
-        m0 = v0 * h
-        m1 = v1 * h
-        a = 2.0 * d0 + m0 - 2.0 * d1 + m1
-        b = -3.0 * d0 - 2.0 * m0 + 3.0 * d1 - m1
-        c = m0
-        # p'(s) = 3a s^2 + 2b s + c = 0 has exactly one root in (0, 1) (sign change of p')
-        A = 3.0 * a
-        B = 2.0 * b
-        if abs(A) < 1e-300:
-            s = -c / B
-        else:
-            disc = B * B - 4.0 * A * c
-            if disc < 0.0:
-                disc = 0.0
-            sq = np.sqrt(disc)
-            q = -0.5 * (B + (sq if B >= 0.0 else -sq))
-            s1 = q / A
-            s2 = c / q if q != 0.0 else -1.0
-            s = s1 if (s1 > 0.0 and s1 < 1.0) else s2
-        if s > 0.0 and s < 1.0:
-            val = ((a * s + b) * s + c) * s + d0
-            if val < lo:
-                lo = val
-            if val > hi:
-                hi = val
-    return lo, hi
+from ._dynamics_layout import (
+    RECORD_DEFLECTION,
+    RECORD_MESH_FORCE,
+    RECORD_PINION_DISPLACEMENT,
+    BACK,
+    BACK_CONTACT_TIME,
+    BACKLASH,
+    CONTACT_SWITCHES,
+    DAMPING,
+    DAMPING_RATE,
+    DEFLECTION_ABS_MAX,
+    DEFLECTION_CUBE_INTEGRAL,
+    DEFLECTION_FOURTH_INTEGRAL,
+    DEFLECTION_INTEGRAL,
+    DEFLECTION_MAX,
+    DEFLECTION_MIN,
+    DEFLECTION_SQUARE_INTEGRAL,
+    DRIVE,
+    ERROR,
+    ERROR_ACCELERATION,
+    ERROR_RATE,
+    FORCE_INTEGRAL,
+    FORCE_MAX,
+    FORCE_MIN,
+    FORCE_SQUARE_INTEGRAL,
+    FREE,
+    FRICTION_COEFFICIENT,
+    FRICTION_SHARE,
+    GEAR_ANGULAR_FREQUENCY,
+    INVERSE_EQUIVALENT_MASS,
+    INVERSE_MASS_GEAR,
+    INVERSE_MASS_PINION,
+    LINEAR,
+    LONG_COS_GEAR,
+    LONG_COS_PINION,
+    LONG_SIN_GEAR,
+    LONG_SIN_PINION,
+    N_STATE,
+    N_STATS,
+    NEGATIVE_TIME,
+    PINION_ABS_MAX,
+    PINION_ANGULAR_FREQUENCY,
+    PINION_SQUARE_INTEGRAL,
+    PINION_X_SQUARE_INTEGRAL,
+    STATIC_FORCE,
+    STATS_MAXIMA,
+    STATS_MINIMA,
+    STIFFNESS,
+    STIFFNESS_RATE,
+    SUPPORT_DAMPING_GEAR,
+    SUPPORT_DAMPING_PINION,
+    SUPPORT_STIFFNESS,
+    TRANSMISSION_ERROR_MAX,
+    TRANSMISSION_ERROR_MIN,
+    VP,
+    VX1,
+    VX2,
+    VY1,
+    VY2,
+    WEAR_ERROR,
+    WEAR_ERROR_ACCELERATION,
+    WEAR_ERROR_RATE,
+    X1,
+    X2,
+    Y1,
+    Y2,
+    P,
+)
+from ._dynamics_scalar import (
+    WORK_ROWS,
+    force,
+    force_rate,
+    hermite_extrema,
+    mode_of,
+    negative_fraction,
+    refine_substep,
+)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def simulate_kernel(k_t, kd_t, c_t, cd_t, e_t, ed_t, edd_t, phi_t, h_sub, record, s1, c1, s2, c2, m1, m2, me,
-                    kb_a, cb1_a, cb2_a, Fs_a, mu_a, bl_a, a1_a, b1_a, a2_a, b2_a, w1, w2, z0, n_tr, n_rec, M,
-                    contact_loss, keep_series, uniform, stats):
-    n = k_t.shape[0]
+def simulate_kernel(tab, sin1, cos1, sin2, cos2, h_sub, phase_span, record, jump, par, z0, n_tr, n_rec,
+                    M, contact_loss, keep_series, uniform, stats):  # pragma: no cover - compiled; mirrored in numpy
+    """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`; fills ``uniform`` and ``stats``."""
+    n = tab.shape[0]
     n_sub = h_sub.shape[0]
-    z1n = s1.shape[0]
-    z2n = s2.shape[0]
-    w1s = w1 * w1
-    w2s = w2 * w2
-    im1 = 1.0 / m1  # multiplications instead of 20 divisions per step
-    im2 = 1.0 / m2
-    ime = 1.0 / me
+    z1n = sin1.shape[0]
+    z2n = sin2.shape[0]
+    work = np.empty((WORK_ROWS, N_STATE))
+    zbuf = np.empty(N_STATE)
+    ztrial = np.empty(N_STATE)
     for i in range(n):
-        kb = kb_a[i]
-        cb1 = cb1_a[i]
-        cb2 = cb2_a[i]
-        Fs = Fs_a[i]
-        mu = mu_a[i]
-        bl = bl_a[i]
-        a1 = a1_a[i]
-        b1 = b1_a[i]
-        a2 = a2_a[i]
-        b2 = b2_a[i]
-        y1 = z0[i, 0]
-        y2 = z0[i, 1]
-        p = z0[i, 2]
-        x1 = z0[i, 3]
-        x2 = z0[i, 4]
-        vy1 = z0[i, 5]
-        vy2 = z0[i, 6]
-        vp = z0[i, 7]
-        vx1 = z0[i, 8]
-        vx2 = z0[i, 9]
+        pr = par[i]
+        kb = pr[SUPPORT_STIFFNESS]
+        cb1 = pr[SUPPORT_DAMPING_PINION]
+        cb2 = pr[SUPPORT_DAMPING_GEAR]
+        Fs = pr[STATIC_FORCE]
+        mu = pr[FRICTION_COEFFICIENT]
+        bl = pr[BACKLASH]
+        a1 = pr[LONG_SIN_PINION]
+        b1 = pr[LONG_COS_PINION]
+        a2 = pr[LONG_SIN_GEAR]
+        b2 = pr[LONG_COS_GEAR]
+        im1 = pr[INVERSE_MASS_PINION]  # multiplications instead of 20 divisions per step
+        im2 = pr[INVERSE_MASS_GEAR]
+        ime = pr[INVERSE_EQUIVALENT_MASS]
+        w1 = pr[PINION_ANGULAR_FREQUENCY]
+        w2 = pr[GEAR_ANGULAR_FREQUENCY]
+        w1s = w1 * w1
+        w2s = w2 * w2
+        y1 = z0[i, Y1]
+        y2 = z0[i, Y2]
+        p = z0[i, P]
+        x1 = z0[i, X1]
+        x2 = z0[i, X2]
+        vy1 = z0[i, VY1]
+        vy2 = z0[i, VY2]
+        vp = z0[i, VP]
+        vx1 = z0[i, VX1]
+        vx2 = z0[i, VX2]
         st = np.zeros(N_STATS)
-        for m in (1, 6, 13):
+        for m in STATS_MAXIMA:
             st[m] = -np.inf
-        for m in (2, 7, 14):
+        for m in STATS_MINIMA:
             st[m] = np.inf
+        mode = DRIVE if contact_loss else LINEAR  # static equilibrium start; re-evaluated at the first node
         for period in range(n_tr + n_rec):
             r1 = period % z1n
             r2 = period % z2n
@@ -134,22 +176,37 @@ def simulate_kernel(k_t, kd_t, c_t, cd_t, e_t, ed_t, edd_t, phi_t, h_sub, record
                 el = 0.0
                 eld = 0.0
                 eldd = 0.0
+                leaves = False
                 q = 0
                 for stage in range(4):
                     node = 0 if stage == 0 else (1 if stage < 3 else 2)
                     q = 3 * j + node
                     if stage != 2:  # stages 2 and 3 share the mid node
-                        el1 = a1 * s1[r1, q] + b1 * c1[r1, q]
-                        el2 = a2 * s2[r2, q] + b2 * c2[r2, q]
+                        el1 = a1 * sin1[r1, q] + b1 * cos1[r1, q]
+                        el2 = a2 * sin2[r2, q] + b2 * cos2[r2, q]
                         el = el1 + el2
-                        eld = w1 * (a1 * c1[r1, q] - b1 * s1[r1, q]) + w2 * (a2 * c2[r2, q] - b2 * s2[r2, q])
+                        eld = w1 * (a1 * cos1[r1, q] - b1 * sin1[r1, q]) + w2 * (a2 * cos2[r2, q] - b2 * sin2[r2, q])
                         eldd = -(w1s * el1 + w2s * el2)
-                    k = k_t[i, q]
-                    c = c_t[i, q]
-                    d = sp + sy1 - sy2 - (e_t[i, q] + el)
-                    dd = svp + svy1 - svy2 - (ed_t[i, q] + eld)
-                    F = _force(k, c, d, dd, bl, contact_loss)
-                    Ff = mu * phi_t[i, q] * F
+                    k = tab[i, q, STIFFNESS]
+                    c = tab[i, q, DAMPING]
+                    d = sp + sy1 - sy2 - (tab[i, q, ERROR] + el)
+                    dd = svp + svy1 - svy2 - (tab[i, q, ERROR_RATE] + eld)
+                    db = d
+                    ddb = dd
+                    if contact_loss:
+                        db = d + (bl + tab[i, q, WEAR_ERROR])
+                        ddb = dd + tab[i, q, WEAR_ERROR_RATE]
+                        if stage == 0:
+                            if jump[j]:  # the tables jump here (tooth pairs in contact change): which piece now?
+                                new = mode_of(d, dd, db, ddb, k, c)
+                                if new != mode:
+                                    mode = new
+                                    if keep:
+                                        st[CONTACT_SWITCHES] += 1.0
+                        elif mode_of(d, dd, db, ddb, k, c) != mode:
+                            leaves = True
+                    F = force(mode, k, c, d, dd, db, ddb)
+                    Ff = mu * tab[i, q, FRICTION_SHARE] * F
                     ay1 = (-cb1 * svy1 - kb * sy1 - F) * im1
                     ay2 = (-cb2 * svy2 - kb * sy2 + F) * im2
                     ap = (Fs - F) * ime
@@ -160,14 +217,15 @@ def simulate_kernel(k_t, kd_t, c_t, cd_t, e_t, ed_t, edd_t, phi_t, h_sub, record
                         dd_a = dd
                         F_a = F
                         if keep:
-                            ddd = ap + ay1 - ay2 - (edd_t[i, q] + eldd)
-                            Fd_a = 0.0 if F == 0.0 else kd_t[i, q] * d + (k + cd_t[i, q]) * dd + c * ddd
+                            ddd = ap + ay1 - ay2 - (tab[i, q, ERROR_ACCELERATION] + eldd)
+                            Fd_a = force_rate(mode, k, tab[i, q, STIFFNESS_RATE], c, tab[i, q, DAMPING_RATE], d, dd,
+                                              ddd, db, ddb, ddd + tab[i, q, WEAR_ERROR_ACCELERATION])
                             if record[j] >= 0:
                                 col = rec_base + record[j]
-                                uniform[0, i, col] = d
+                                uniform[RECORD_DEFLECTION, i, col] = d
                                 if keep_series:
-                                    uniform[1, i, col] = F
-                                    uniform[2, i, col] = y1
+                                    uniform[RECORD_MESH_FORCE, i, col] = F
+                                    uniform[RECORD_PINION_DISPLACEMENT, i, col] = y1
                     wgt = 1.0 if (stage == 0 or stage == 3) else 2.0
                     ky1 += wgt * svy1
                     ky2 += wgt * svy2
@@ -191,70 +249,149 @@ def simulate_kernel(k_t, kd_t, c_t, cd_t, e_t, ed_t, edd_t, phi_t, h_sub, record
                         svp = vp + f * ap
                         svx1 = vx1 + f * ax1
                         svx2 = vx2 + f * ax2
-                y1_a = y1
-                vy1_a = vy1
-                x1_a = x1
-                vx1_a = vx1
-                p_a = p
-                vp_a = vp
                 h6 = h / 6.0
-                y1 += h6 * ky1
-                y2 += h6 * ky2
-                p += h6 * kp
-                x1 += h6 * kx1
-                x2 += h6 * kx2
-                vy1 += h6 * kvy1
-                vy2 += h6 * kvy2
-                vp += h6 * kvp
-                vx1 += h6 * kvx1
-                vx2 += h6 * kvx2
-                if keep:
+                n_y1 = y1 + h6 * ky1
+                n_y2 = y2 + h6 * ky2
+                n_p = p + h6 * kp
+                n_x1 = x1 + h6 * kx1
+                n_x2 = x2 + h6 * kx2
+                n_vy1 = vy1 + h6 * kvy1
+                n_vy2 = vy2 + h6 * kvy2
+                n_vp = vp + h6 * kvp
+                n_vx1 = vx1 + h6 * kvx1
+                n_vx2 = vx2 + h6 * kvx2
+                if contact_loss or keep:
                     # end of the sub-step (one-sided before a jump): q is the end node, el/eld/eldd evaluated there
-                    k = k_t[i, q]
-                    c = c_t[i, q]
-                    d_b = p + y1 - y2 - (e_t[i, q] + el)
-                    dd_b = vp + vy1 - vy2 - (ed_t[i, q] + eld)
-                    F_b = _force(k, c, d_b, dd_b, bl, contact_loss)
-                    ddd_b = ((Fs - F_b) * ime + (-cb1 * vy1 - kb * y1 - F_b) * im1
-                             - (-cb2 * vy2 - kb * y2 + F_b) * im2 - (edd_t[i, q] + eldd))
-                    Fd_b = 0.0 if F_b == 0.0 else kd_t[i, q] * d_b + (k + cd_t[i, q]) * dd_b + c * ddd_b
-                    lo, hi = _hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-                    if hi > st[1]:
-                        st[1] = hi
-                    if lo < st[2]:
-                        st[2] = lo
-                    # corrected trapezoid (exact for cubics): int g = h (g_a + g_b)/2 + h^2 (g'_a - g'_b)/12
-                    hh = h * h / 12.0
-                    st[3] += 0.5 * h * (d_a + d_b) + hh * (dd_a - dd_b)
-                    st[4] += 0.5 * h * (d_a * d_a + d_b * d_b) + hh * 2.0 * (d_a * dd_a - d_b * dd_b)
-                    sq_a = d_a * d_a
-                    sq_b = d_b * d_b
-                    st[15] += 0.5 * h * (sq_a * d_a + sq_b * d_b) + hh * 3.0 * (sq_a * dd_a - sq_b * dd_b)
-                    st[16] += 0.5 * h * (sq_a * sq_a + sq_b * sq_b) + hh * 4.0 * (sq_a * d_a * dd_a - sq_b * d_b * dd_b)
-                    if d_a < 0.0 and d_b < 0.0:
-                        st[5] += h
-                    elif d_a < 0.0:
-                        st[5] += h * d_a / (d_a - d_b)
-                    elif d_b < 0.0:
-                        st[5] += h * d_b / (d_b - d_a)
-                    lo, hi = _hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
-                    if hi > st[6]:
-                        st[6] = hi
-                    if lo < st[7]:
-                        st[7] = lo
-                    st[8] += 0.5 * h * (F_a + F_b) + hh * (Fd_a - Fd_b)
-                    st[9] += 0.5 * h * (F_a * F_a + F_b * F_b) + hh * 2.0 * (F_a * Fd_a - F_b * Fd_b)
-                    lo, hi = _hermite_extrema(y1_a, vy1_a, y1, vy1, h)
-                    ay = hi if hi > -lo else -lo
-                    if ay > st[10]:
-                        st[10] = ay
-                    st[11] += 0.5 * h * (y1_a * y1_a + y1 * y1) + hh * 2.0 * (y1_a * vy1_a - y1 * vy1)
-                    st[12] += 0.5 * h * (x1_a * x1_a + x1 * x1) + hh * 2.0 * (x1_a * vx1_a - x1 * vx1)
-                    lo, hi = _hermite_extrema(p_a, vp_a, p, vp, h)
-                    if hi > st[13]:
-                        st[13] = hi
-                    if lo < st[14]:
-                        st[14] = lo
-        st[0] = st[1] if st[1] > -st[2] else -st[2]
+                    k = tab[i, q, STIFFNESS]
+                    c = tab[i, q, DAMPING]
+                    d_b = n_p + n_y1 - n_y2 - (tab[i, q, ERROR] + el)
+                    dd_b = n_vp + n_vy1 - n_vy2 - (tab[i, q, ERROR_RATE] + eld)
+                    db_b = d_b
+                    ddb_b = dd_b
+                    if contact_loss:
+                        db_b = d_b + (bl + tab[i, q, WEAR_ERROR])
+                        ddb_b = dd_b + tab[i, q, WEAR_ERROR_RATE]
+                        if mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode:
+                            leaves = True
+                        elif mode == FREE:  # a grazing contact between two free ends?
+                            lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+                            if hi > 0.0 and d_a <= 0.0 and d_b <= 0.0:
+                                leaves = True
+                            db_a = d_a + (bl + tab[i, 3 * j, WEAR_ERROR])
+                            ddb_a = dd_a + tab[i, 3 * j, WEAR_ERROR_RATE]
+                            lo, hi = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
+                            if lo < 0.0 and db_a >= 0.0 and db_b >= 0.0:
+                                leaves = True
+                    if leaves:
+                        zbuf[Y1] = y1
+                        zbuf[Y2] = y2
+                        zbuf[P] = p
+                        zbuf[X1] = x1
+                        zbuf[X2] = x2
+                        zbuf[VY1] = vy1
+                        zbuf[VY2] = vy2
+                        zbuf[VP] = vp
+                        zbuf[VX1] = vx1
+                        zbuf[VX2] = vx2
+                        ztrial[Y1] = n_y1
+                        ztrial[Y2] = n_y2
+                        ztrial[P] = n_p
+                        ztrial[X1] = n_x1
+                        ztrial[X2] = n_x2
+                        ztrial[VY1] = n_vy1
+                        ztrial[VY2] = n_vy2
+                        ztrial[VP] = n_vp
+                        ztrial[VX1] = n_vx1
+                        ztrial[VX2] = n_vx2
+                        q0 = 3 * j
+                        basis = (sin1[r1, q0], cos1[r1, q0], sin2[r2, q0], cos2[r2, q0])
+                        mode = refine_substep(zbuf, ztrial, mode, tab, i, q0, h, phase_span[j], basis, pr, keep, st,
+                                              work)
+                        y1 = zbuf[Y1]
+                        y2 = zbuf[Y2]
+                        p = zbuf[P]
+                        x1 = zbuf[X1]
+                        x2 = zbuf[X2]
+                        vy1 = zbuf[VY1]
+                        vy2 = zbuf[VY2]
+                        vp = zbuf[VP]
+                        vx1 = zbuf[VX1]
+                        vx2 = zbuf[VX2]
+                        continue
+                    if keep:
+                        F_b = force(mode, k, c, d_b, dd_b, db_b, ddb_b)
+                        ap_b = (Fs - F_b) * ime
+                        ay1_b = (-cb1 * n_vy1 - kb * n_y1 - F_b) * im1
+                        ay2_b = (-cb2 * n_vy2 - kb * n_y2 + F_b) * im2
+                        ddd_b = ap_b + ay1_b - ay2_b - (tab[i, q, ERROR_ACCELERATION] + eldd)
+                        Fd_b = force_rate(mode, k, tab[i, q, STIFFNESS_RATE], c, tab[i, q, DAMPING_RATE], d_b, dd_b,
+                                          ddd_b, db_b, ddb_b, ddd_b + tab[i, q, WEAR_ERROR_ACCELERATION])
+                        # the statistics of the step: _dynamics_scalar.accumulate_piece written out, because
+                        # calling it here costs 16 % of the kernel's time (numba does not inline it as well)
+                        lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+                        if hi > st[DEFLECTION_MAX]:
+                            st[DEFLECTION_MAX] = hi
+                        if lo < st[DEFLECTION_MIN]:
+                            st[DEFLECTION_MIN] = lo
+                        hh = h * h / 12.0
+                        st[DEFLECTION_INTEGRAL] += 0.5 * h * (d_a + d_b) + hh * (dd_a - dd_b)
+                        sq_a = d_a * d_a
+                        sq_b = d_b * d_b
+                        st[DEFLECTION_SQUARE_INTEGRAL] += (0.5 * h * (sq_a + sq_b)
+                                                           + hh * 2.0 * (d_a * dd_a - d_b * dd_b))
+                        st[DEFLECTION_CUBE_INTEGRAL] += (0.5 * h * (sq_a * d_a + sq_b * d_b)
+                                                         + hh * 3.0 * (sq_a * dd_a - sq_b * dd_b))
+                        st[DEFLECTION_FOURTH_INTEGRAL] += (0.5 * h * (sq_a * sq_a + sq_b * sq_b)
+                                                           + hh * 4.0 * (sq_a * d_a * dd_a - sq_b * d_b * dd_b))
+                        if mode == BACK:
+                            st[NEGATIVE_TIME] += h
+                            st[BACK_CONTACT_TIME] += h
+                        elif hi < 0.0:
+                            st[NEGATIVE_TIME] += h
+                        elif lo < 0.0:  # a zero crossing in the piece: roots of its cubic
+                            st[NEGATIVE_TIME] += h * negative_fraction(d_a, dd_a * h, d_b, dd_b * h, lo, hi)
+                        if mode == FREE:
+                            lo = 0.0
+                            hi = 0.0
+                        else:
+                            lo, hi = hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
+                            if mode == DRIVE and lo < 0.0:
+                                lo = 0.0
+                            elif mode == BACK and hi > 0.0:
+                                hi = 0.0
+                            st[FORCE_INTEGRAL] += 0.5 * h * (F_a + F_b) + hh * (Fd_a - Fd_b)
+                            st[FORCE_SQUARE_INTEGRAL] += (0.5 * h * (F_a * F_a + F_b * F_b)
+                                                          + hh * 2.0 * (F_a * Fd_a - F_b * Fd_b))
+                        if hi > st[FORCE_MAX]:
+                            st[FORCE_MAX] = hi
+                        if lo < st[FORCE_MIN]:
+                            st[FORCE_MIN] = lo
+                        lo, hi = hermite_extrema(y1, vy1, n_y1, n_vy1, h)
+                        ay = hi if hi > -lo else -lo
+                        if ay > st[PINION_ABS_MAX]:
+                            st[PINION_ABS_MAX] = ay
+                        st[PINION_SQUARE_INTEGRAL] += (0.5 * h * (y1 * y1 + n_y1 * n_y1)
+                                                       + hh * 2.0 * (y1 * vy1 - n_y1 * n_vy1))
+                        st[PINION_X_SQUARE_INTEGRAL] += (0.5 * h * (x1 * x1 + n_x1 * n_x1)
+                                                         + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1))
+                        lo, hi = hermite_extrema(p, vp, n_p, n_vp, h)
+                        if hi > st[TRANSMISSION_ERROR_MAX]:
+                            st[TRANSMISSION_ERROR_MAX] = hi
+                        if lo < st[TRANSMISSION_ERROR_MIN]:
+                            st[TRANSMISSION_ERROR_MIN] = lo
+                y1 = n_y1
+                y2 = n_y2
+                p = n_p
+                x1 = n_x1
+                x2 = n_x2
+                vy1 = n_vy1
+                vy2 = n_vy2
+                vp = n_vp
+                vx1 = n_vx1
+                vx2 = n_vx2
+        st[DEFLECTION_ABS_MAX] = st[DEFLECTION_MAX] if st[DEFLECTION_MAX] > -st[DEFLECTION_MIN] else -st[DEFLECTION_MIN]
         for m in range(N_STATS):
             stats[i, m] = st[m]
+
+
+__all__ = ["simulate_kernel"]

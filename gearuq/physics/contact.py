@@ -112,7 +112,7 @@ class FractalContactConstants:
     load_coefficient: NDArray[np.float64]  # C_e: P_e(a) = C_e a^((3-D)/2) [N m^(D-3)]
     density_coefficient: NDArray[np.float64]  # c_n = (D/2) psi^((2-D)/2)
 
-    def expand(self, ndim: int) -> "FractalContactConstants":
+    def expand(self, ndim: int) -> FractalContactConstants:
         """View with trailing singleton axes, to broadcast against (n_samples, ...) arrays."""
         shape = (-1,) + (1,) * (ndim - 1)
         return FractalContactConstants(

@@ -12,40 +12,61 @@ With T2 = T1 z2/z1 (static balance) the two rotations enter only through
 p = r_b1 theta1 - r_b2 theta2, and m_e p'' = T1/r_b1 - F_m with
 m_e = J1 J2 / (J1 r_b2^2 + J2 r_b1^2): the rigid-body rotation (zero stiffness)
 drops out exactly. The solver integrates (y1, y2, p, x1, x2) and their
-velocities; the literal 12-state form is what the solve_ivp cross-check test
-integrates.
+velocities; the literal 12-state form is what the solve_ivp cross-check
+(:mod:`gearuq.physics.reference`) integrates.
 
-Integration: classic RK4 with ``steps_per_mesh`` uniform steps per mesh period,
-each step that contains a stiffness jump (end of the double zone) or the
-pitch-point crossing (friction reversal) split there, so that no step straddles
-a discontinuity (plain RK4 across a jump is only first order). All inputs that
-are periodic in the mesh phase (k_m, c_m, short-period and wear errors,
-friction share) are tabulated at the RK4 stage nodes of one mesh period; the
-long-period errors use exact sines. Start from static equilibrium with the mean
-stiffness, discard ``transient_meshes`` periods, record the rest.
+Contact loss (``contact_loss=True``, spec 6 option): the force law has three
+pieces (:mod:`._dynamics_scalar`): drive-flank contact F = k delta + c delta' > 0
+with delta > 0; free flight F = 0; back-flank contact beyond the clearance
+backlash + e_w (the wear removes drive-flank material only, so it widens the
+free play), F = k delta_b + c delta_b' < 0 with delta_b = delta + backlash + e_w.
+The same k_m(t) and c_m(t) act on both flanks.
+
+Integration: classic RK4 on a grid common to all samples: ``steps_per_mesh``
+uniform steps per mesh period, each step that contains a stiffness jump (end
+of the double zone) or the pitch-point crossing (friction reversal) split
+there, so that no step straddles a discontinuity of the tables (plain RK4
+across a jump is only first order). With contact loss, each sub-step of a
+sample that switches the force law (a zero crossing of the deflection into
+contact, the force reaching zero out of it, the same on the back flank) is
+refined for that sample only: split at the switching instants, found to
+rounding by Newton's method on the RK4 flow from a bracket on the step's
+interpolant, with the force law and damping switched exactly there. All inputs
+that are periodic in the mesh phase (k_m, c_m, short-period and wear errors,
+friction share) are tabulated at the RK4 stage nodes of one mesh period (and
+interpolated quadratically inside a sub-step where an event splits it); the
+long-period errors use exact sines. Start from static equilibrium with the
+mean stiffness, discard ``transient_meshes`` periods, record the rest.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _dynamics_layout as layout
+from ._dynamics_layout import STATS
 from .geometry import MeshGeometry
-from .stiffness import PhaseGrid, phase_grid
+from .params import GearPair, ModelSettings
+from .stiffness import MeshStiffness, PhaseGrid, phase_grid
 
 __all__ = [
     "IntegrationGrid",
     "integration_grid",
     "DynamicTables",
+    "dynamic_tables",
     "DynamicParameters",
+    "dynamic_parameters",
     "DynamicResponse",
     "simulate",
     "natural_frequencies",
     "equivalent_mass",
+    "STATS",
 ]
 
 
@@ -84,17 +105,19 @@ def integration_grid(geometry: MeshGeometry, steps_per_mesh: int) -> Integration
     M = int(steps_per_mesh)
     if M < 4:
         raise ValueError(f"steps_per_mesh must be >= 4; got {steps_per_mesh}")
-    cuts = [geometry.double_zone_end, geometry.pitch_phase]
-    edges = list(np.arange(M + 1) / M)
+    uniform = np.arange(M + 1) / M
     tol = 1e-12
-    for c in cuts:
-        if all(abs(c - e) > tol for e in edges):
-            edges.append(c)
-    edges = sorted(edges)
-    uniform = {round(i / M, 15): i for i in range(M)}
-    start = np.array(edges[:-1])
-    end = np.array(edges[1:])
-    record = np.array([uniform.get(round(a, 15), -1) for a in start], dtype=np.int64)
+    cuts: list[float] = []
+    for c in (geometry.double_zone_end, geometry.pitch_phase):
+        if np.all(np.abs(uniform - c) > tol) and all(abs(c - other) > tol for other in cuts):
+            cuts.append(c)
+    edges = np.concatenate([uniform, cuts])
+    index = np.concatenate([np.arange(M + 1), np.full(len(cuts), -1)])  # uniform node number, -1 for a cut
+    order = np.argsort(edges, kind="stable")
+    edges, index = edges[order], index[order]
+    start = edges[:-1]
+    end = edges[1:]
+    record = index[:-1].astype(np.int64)
     mid = 0.5 * (start + end)
     pairs = np.where(mid < geometry.double_zone_end, 2, 1).astype(np.int8)
     s_mid = geometry.s_start + mid * geometry.base_pitch
@@ -123,9 +146,11 @@ class DynamicTables:
     """Per-sample tables over the stage nodes of one mesh period, each (n_samples, n_sub, 3).
 
     stiffness k_m [N/m] and its time derivative [N/(m s)], damping c_m [N s/m] and its
-    derivative, error e_s + e_w [m] with its first and second time derivatives, and
-    the friction share sum_i sgn(s_i - s_P) F_i / F [-]. The derivatives serve the
-    integration (error rate) and the cubic Hermite statistics of the record (all).
+    derivative, error e_s + e_w [m] with its first and second time derivatives, the
+    friction share sum_i sgn(s_i - s_P) F_i / F [-], and the wear error e_w [m] alone
+    with its derivatives (the back-flank clearance is backlash + e_w). The derivatives
+    serve the integration (error rate) and the cubic Hermite statistics of the record.
+    The field names are :data:`gearuq.physics._dynamics_layout.TABLE_FIELDS`.
     """
 
     stiffness: NDArray[np.float64]
@@ -136,6 +161,9 @@ class DynamicTables:
     error_rate: NDArray[np.float64]
     error_acceleration: NDArray[np.float64]
     friction_share: NDArray[np.float64]
+    wear_error: NDArray[np.float64]
+    wear_error_rate: NDArray[np.float64]
+    wear_error_acceleration: NDArray[np.float64]
 
     def mean_stiffness(self, grid: IntegrationGrid) -> NDArray[np.float64]:
         """Time average of k_m over the mesh period (Simpson per sub-step), (n_samples,) [N/m]."""
@@ -163,27 +191,76 @@ class DynamicParameters:
     long_cos_gear: NDArray[np.float64]
 
 
-#: Continuous-time statistics accumulated over the record window by the integrator (index -> meaning).
-STATS = (
-    "deflection_abs_max",  # max |delta| (cubic Hermite per sub-step, both sides of every jump)
-    "deflection_max",
-    "deflection_min",
-    "deflection_integral",  # int delta dt (trapezoid with end-derivative correction: exact for cubics)
-    "deflection_square_integral",  # int delta^2 dt
-    "negative_time",  # time with delta < 0
-    "force_max",
-    "force_min",
-    "force_integral",
-    "force_square_integral",
-    "pinion_abs_max",  # max |y1| (Hermite, as every maximum and minimum here)
-    "pinion_square_integral",
-    "pinion_x_square_integral",
-    "transmission_error_max",
-    "transmission_error_min",
-    "deflection_cube_integral",
-    "deflection_fourth_integral",
-)
-N_STATS = len(STATS)
+def _substep_derivatives(values: NDArray[np.float64], h: NDArray[np.float64]) -> tuple[NDArray[np.float64],
+                                                                                    NDArray[np.float64]]:
+    """First and second time derivatives at the (start, mid, end) nodes of each sub-step from the quadratic
+    through them (exact for quadratics); ``values`` (n, n_sub, 3), ``h`` (n_sub,) sub-step durations [s]."""
+    v0, v1, v2 = values[..., 0], values[..., 1], values[..., 2]
+    first = np.stack([(-3.0 * v0 + 4.0 * v1 - v2) / h, (v2 - v0) / h, (v0 - 4.0 * v1 + 3.0 * v2) / h], axis=-1)
+    second = np.repeat((4.0 * (v0 - 2.0 * v1 + v2) / h**2)[..., None], 3, axis=-1)
+    return first, second
+
+
+def dynamic_tables(geometry: MeshGeometry, grid: IntegrationGrid, mesh: MeshStiffness, wear_error: NDArray[np.float64],
+                   values: Mapping[str, NDArray[np.float64]], settings: ModelSettings,
+                   equivalent_mass: float) -> DynamicTables:
+    """The per-sample tables of the integrator from the TVMS and the wear error at the grid's nodes.
+
+    ``mesh`` and ``wear_error`` (n, n_nodes) [m] are evaluated on ``grid.nodes``; ``values`` holds the
+    per-sample ``mesh_damping_ratio``, ``short_period_error`` [m] and ``short_period_error_phase``
+    [rad]. Mesh damping c_m = 2 zeta_m sqrt(k_m m_e) with k_m(t) ('time_varying') or its mean
+    ('constant') [spec 6]; e_s = A_s sin(2 pi u + phi_s) [P Eq 34].
+    """
+    idx = grid.node_index
+    h = (grid.end - grid.start) / geometry.mesh_frequency
+    k = mesh.stiffness[:, idx]  # (n, n_sub, 3)
+    k_rate, _ = _substep_derivatives(k, h)
+    zeta = values["mesh_damping_ratio"][:, None, None]
+    if settings.mesh_damping == "constant":
+        w = (grid.end - grid.start)[None, :]
+        k_mean = np.sum(w * (k[..., 0] + 4.0 * k[..., 1] + k[..., 2]) / 6.0, axis=1)
+        c = np.broadcast_to(2.0 * zeta * np.sqrt(k_mean * equivalent_mass)[:, None, None], k.shape)
+        c_rate = np.zeros_like(k)
+    else:
+        c = 2.0 * zeta * np.sqrt(k * equivalent_mass)
+        c_rate = zeta * np.sqrt(equivalent_mass / k) * k_rate
+    u = np.stack([grid.start, 0.5 * (grid.start + grid.end), grid.end], axis=-1)[None]
+    A_s = values["short_period_error"][:, None, None]
+    phase = 2.0 * np.pi * u + values["short_period_error_phase"][:, None, None]
+    w_m = 2.0 * np.pi * geometry.mesh_frequency
+    ew = wear_error[:, idx]
+    ew_rate, ew_acc = _substep_derivatives(ew, h)
+    share = np.nan_to_num(mesh.load_share[:, idx, :])  # (n, n_sub, 3, 2)
+    phi = np.sum(share * grid.friction_sign[None, :, None, :], axis=-1)
+    return DynamicTables(
+        stiffness=k, stiffness_rate=k_rate, damping=c, damping_rate=c_rate,
+        error=A_s * np.sin(phase) + ew,
+        error_rate=w_m * A_s * np.cos(phase) + ew_rate,
+        error_acceleration=-(w_m**2) * A_s * np.sin(phase) + ew_acc,
+        friction_share=phi,
+        wear_error=ew, wear_error_rate=ew_rate, wear_error_acceleration=ew_acc,
+    )
+
+
+def dynamic_parameters(pair: GearPair, geometry: MeshGeometry, values: Mapping[str, NDArray[np.float64]],
+                       static_force: NDArray[np.float64]) -> DynamicParameters:
+    """The per-sample dynamic parameters: support stiffness and damping c_b = 2 zeta_b sqrt(k_b m) [spec 0],
+    friction, backlash and the long-period errors e_lj = A_lj sin(omega_j t + phi_j) [P Eq 35]."""
+    kb = values["support_stiffness"]
+    zb = values["support_damping_ratio"]
+    A1, A2 = values["long_period_error_pinion"], values["long_period_error_gear"]
+    p1, p2 = values["long_period_error_phase_pinion"], values["long_period_error_phase_gear"]
+    return DynamicParameters(
+        mass_pinion=pair.mass_pinion, mass_gear=pair.mass_gear,
+        equivalent_mass=equivalent_mass(pair.inertia_pinion, pair.inertia_gear, geometry.pinion.base_radius,
+                                        geometry.gear.base_radius),
+        support_stiffness=kb,
+        support_damping_pinion=2.0 * zb * np.sqrt(kb * pair.mass_pinion),
+        support_damping_gear=2.0 * zb * np.sqrt(kb * pair.mass_gear),
+        static_force=static_force, friction_coefficient=values["friction_coefficient"],
+        backlash=values["backlash"], long_sin_pinion=A1 * np.cos(p1), long_cos_pinion=A1 * np.sin(p1),
+        long_sin_gear=A2 * np.cos(p2), long_cos_gear=A2 * np.sin(p2),
+    )
 
 
 @dataclass(frozen=True)
@@ -194,7 +271,7 @@ class DynamicResponse:
     deflection : (n_samples, n_time) mesh deflection delta at the uniform nodes [m]
         (at a jump instant, the value just after the jump)
     mesh_force, pinion_displacement : (n_samples, n_time) or None (only when series are kept)
-    stats : dict name -> (n_samples,) continuous-time statistics (see :data:`STATS`)
+    stats : dict name -> (n_samples,) continuous-time statistics of the record (names: :data:`STATS`)
     duration : length of the kept window [s]
     sample_rate : M f_m [Hz]
     """
@@ -216,17 +293,35 @@ def _long_period_basis(grid: IntegrationGrid, geometry: MeshGeometry, teeth: int
 
 
 def _initial_state(tables: DynamicTables, grid: IntegrationGrid, params: DynamicParameters) -> NDArray[np.float64]:
-    """Static equilibrium with the mean mesh stiffness: (n_samples, 10)."""
+    """Static equilibrium with the mean mesh stiffness: (n_samples, N_STATE), velocities zero."""
     k_mean = tables.mean_stiffness(grid)
     F = params.static_force
     kb = params.support_stiffness
     delta0 = F / k_mean
     e0 = tables.error[:, 0, 0] + params.long_cos_pinion + params.long_cos_gear  # e_l(0): sin terms vanish
     y1, y2 = -F / kb, F / kb
-    z = np.zeros((F.size, 10))
-    z[:, 0], z[:, 1] = y1, y2
-    z[:, 2] = delta0 + e0 - y1 + y2
+    z = np.zeros((F.size, layout.N_STATE))
+    z[:, layout.Y1], z[:, layout.Y2] = y1, y2
+    z[:, layout.P] = delta0 + e0 - y1 + y2
     return z
+
+
+def _parameter_rows(params: DynamicParameters, geometry: MeshGeometry, n: int) -> NDArray[np.float64]:
+    """The per-sample parameter rows (n, N_PARAMETERS) in the order of :data:`._dynamics_layout.PARAMETERS`."""
+    constants = {
+        "inverse_mass_pinion": 1.0 / params.mass_pinion,
+        "inverse_mass_gear": 1.0 / params.mass_gear,
+        "inverse_equivalent_mass": 1.0 / params.equivalent_mass,
+        "pinion_angular_frequency": 2.0 * np.pi * geometry.pinion_frequency,
+        "gear_angular_frequency": 2.0 * np.pi * geometry.gear_frequency,
+        "teeth_pinion": float(geometry.pinion.teeth),
+        "teeth_gear": float(geometry.gear.teeth),
+    }
+    rows = np.empty((n, layout.N_PARAMETERS))
+    for m, name in enumerate(layout.PARAMETERS):
+        value = constants[name] if name in constants else getattr(params, name)
+        rows[:, m] = np.broadcast_to(np.asarray(value, dtype=float), (n,))
+    return rows
 
 
 def simulate(
@@ -250,9 +345,9 @@ def simulate(
     params : DynamicParameters
     transient_meshes, record_meshes : mesh periods discarded / recorded
     contact_loss : bool
-        False (paper): linear mesh, F_m may become negative (tension). True: no
-        force while -backlash <= delta <= 0, back-flank contact below -backlash,
-        and the drive-flank force is never tensile (max(F_m, 0)).
+        False (paper): linear mesh, F_m may become negative (tension). True: the
+        three-piece law of the module docstring (drive flank, free flight, back
+        flank beyond backlash + e_w); the force is never tensile on the drive flank.
     keep_series : bool
         Also record the mesh force and pinion displacement at the uniform nodes.
     backend : {'auto', 'numba', 'numpy'}
@@ -268,146 +363,45 @@ def simulate(
     h = (grid.end - grid.start) / fm
     s1, c1 = _long_period_basis(grid, geometry, geometry.pinion.teeth)
     s2, c2 = _long_period_basis(grid, geometry, geometry.gear.teeth)
-    z0 = _initial_state(tables, grid, params)
     n_time = record_meshes * M
-    uniform = np.full((3 if keep_series else 1, n, n_time), np.nan)
-    stats = np.empty((n, N_STATS))
-
-    def per_sample(a: ArrayLike) -> NDArray[np.float64]:
-        return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))
-
-    def table(a: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.ascontiguousarray(np.broadcast_to(a, tables.stiffness.shape).reshape(n, -1), dtype=float)
-
+    uniform = np.full((layout.N_RECORDS if keep_series else 1, n, n_time), np.nan)
+    stats = np.full((n, layout.N_STATS), np.nan)
+    shape = tables.stiffness.shape
+    tab = np.stack([np.broadcast_to(np.asarray(getattr(tables, f), dtype=float), shape).reshape(n, -1)
+                    for f in layout.TABLE_FIELDS], axis=-1)
+    # the tables jump at the start of a sub-step whose start node is not the previous sub-step's end node
+    jump = grid.node_index[:, 0] != np.roll(grid.node_index[:, 2], 1)
     args = (
-        table(tables.stiffness), table(tables.stiffness_rate), table(tables.damping), table(tables.damping_rate),
-        table(tables.error), table(tables.error_rate), table(tables.error_acceleration),
-        table(tables.friction_share),
-        np.ascontiguousarray(h), np.ascontiguousarray(grid.record),
+        np.ascontiguousarray(tab),
         np.ascontiguousarray(s1.reshape(s1.shape[0], -1)), np.ascontiguousarray(c1.reshape(c1.shape[0], -1)),
         np.ascontiguousarray(s2.reshape(s2.shape[0], -1)), np.ascontiguousarray(c2.reshape(c2.shape[0], -1)),
-        float(params.mass_pinion), float(params.mass_gear), float(params.equivalent_mass),
-        per_sample(params.support_stiffness), per_sample(params.support_damping_pinion),
-        per_sample(params.support_damping_gear), per_sample(params.static_force),
-        per_sample(params.friction_coefficient), per_sample(params.backlash),
-        per_sample(params.long_sin_pinion), per_sample(params.long_cos_pinion),
-        per_sample(params.long_sin_gear), per_sample(params.long_cos_gear),
-        2.0 * np.pi * geometry.pinion_frequency, 2.0 * np.pi * geometry.gear_frequency,
-        np.ascontiguousarray(z0), int(transient_meshes), int(record_meshes), M, bool(contact_loss),
-        bool(keep_series), uniform, stats,
+        np.ascontiguousarray(h), np.ascontiguousarray(grid.end - grid.start),
+        np.ascontiguousarray(grid.record), np.ascontiguousarray(jump),
+        _parameter_rows(params, geometry, n), np.ascontiguousarray(_initial_state(tables, grid, params)),
+        int(transient_meshes), int(record_meshes), M, bool(contact_loss), bool(keep_series), uniform, stats,
     )
-    kernel = None
-    if backend != "numpy":
+    if backend == "numpy":
+        from ._dynamics_numpy import simulate_numpy
+
+        simulate_numpy(*args)
+    else:
         try:
-            from ._dynamics_kernel import simulate_kernel as kernel
+            from ._dynamics_kernel import simulate_kernel
         except ImportError:
             if backend == "numba":
                 raise
-    (kernel or _simulate_numpy)(*args)
+            from ._dynamics_numpy import simulate_numpy as simulate_kernel
+        simulate_kernel(*args)
     time = (transient_meshes + np.arange(n_time) / M) / fm
     return DynamicResponse(
         time=time,
-        deflection=uniform[0],
-        mesh_force=uniform[1] if keep_series else None,
-        pinion_displacement=uniform[2] if keep_series else None,
+        deflection=uniform[layout.RECORD_DEFLECTION],
+        mesh_force=uniform[layout.RECORD_MESH_FORCE] if keep_series else None,
+        pinion_displacement=uniform[layout.RECORD_PINION_DISPLACEMENT] if keep_series else None,
         stats={name: stats[:, m] for m, name in enumerate(STATS)},
         duration=record_meshes / fm,
         sample_rate=M * fm,
     )
-
-
-def _hermite_extrema(d0, v0, d1, v1, h):
-    """Vectorised min and max over [0, h] of the cubic Hermite interpolant (mirror of the kernel's)."""
-    lo, hi = np.minimum(d0, d1), np.maximum(d0, d1)
-    m0, m1 = v0 * h, v1 * h
-    a = 2.0 * d0 + m0 - 2.0 * d1 + m1
-    b = -3.0 * d0 - 2.0 * m0 + 3.0 * d1 - m1
-    c = m0
-    A, B = 3.0 * a, 2.0 * b
-    disc = np.maximum(B * B - 4.0 * A * c, 0.0)
-    sq = np.sqrt(disc)
-    qq = -0.5 * (B + np.where(B >= 0.0, sq, -sq))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s1 = np.where(np.abs(A) < 1e-300, -c / B, qq / A)
-        s2 = np.where(qq != 0.0, c / qq, -1.0)
-    s = np.where((s1 > 0.0) & (s1 < 1.0), s1, s2)
-    inside = (v0 * v1 < 0.0) & (s > 0.0) & (s < 1.0)
-    val = ((a * s + b) * s + c) * s + d0
-    return np.where(inside, np.minimum(lo, val), lo), np.where(inside, np.maximum(hi, val), hi)
-
-
-def _simulate_numpy(k_t, kd_t, c_t, cd_t, e_t, ed_t, edd_t, phi_t, h_sub, record, s1, c1, s2, c2, m1, m2, me,
-                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, w1, w2, z0, n_tr, n_rec, M, contact_loss, keep_series,
-                    uniform, stats):
-    """Plain numpy path: the same RK4 and statistics as the kernel, vectorised over samples."""
-    z = z0.T.copy()  # (10, n)
-    n = z.shape[1]
-    st = np.zeros((N_STATS, n))
-    st[[1, 6, 13]] = -np.inf
-    st[[2, 7, 14]] = np.inf
-
-    def evaluate(zs, q, r1, r2):
-        y1, y2, p, x1, x2, vy1, vy2, vp, vx1, vx2 = zs
-        el1 = a1 * s1[r1, q] + b1 * c1[r1, q]
-        el2 = a2 * s2[r2, q] + b2 * c2[r2, q]
-        eld = w1 * (a1 * c1[r1, q] - b1 * s1[r1, q]) + w2 * (a2 * c2[r2, q] - b2 * s2[r2, q])
-        eldd = -(w1 * w1 * el1 + w2 * w2 * el2)
-        k, c = k_t[:, q], c_t[:, q]
-        d = p + y1 - y2 - (e_t[:, q] + el1 + el2)
-        dd = vp + vy1 - vy2 - (ed_t[:, q] + eld)
-        if contact_loss:
-            drive = np.maximum(k * d + c * dd, 0.0)
-            back = np.minimum(k * (d + bl) + c * dd, 0.0)
-            F = np.where(d > 0.0, drive, np.where(d < -bl, back, 0.0))
-        else:
-            F = k * d + c * dd
-        Ff = mu * phi_t[:, q] * F
-        acc = np.array([(-cb1 * vy1 - kb * y1 - F) / m1, (-cb2 * vy2 - kb * y2 + F) / m2, (Fs - F) / me,
-                        (-cb1 * vx1 - kb * x1 - Ff) / m1, (-cb2 * vx2 - kb * x2 + Ff) / m2])
-        ddd = acc[2] + acc[0] - acc[1] - (edd_t[:, q] + eldd)
-        Fd = np.where(F == 0.0, 0.0, kd_t[:, q] * d + (k + cd_t[:, q]) * dd + c * ddd)
-        return np.concatenate([zs[5:], acc]), d, dd, F, Fd
-
-    for period in range(n_tr + n_rec):
-        r1, r2 = period % s1.shape[0], period % s2.shape[0]
-        keep = period >= n_tr
-        for j, h in enumerate(h_sub):
-            f1, d_a, dd_a, F_a, Fd_a = evaluate(z, 3 * j, r1, r2)
-            if keep and record[j] >= 0:
-                col = (period - n_tr) * M + record[j]
-                uniform[0, :, col] = d_a
-                if keep_series:
-                    uniform[1, :, col], uniform[2, :, col] = F_a, z[0]
-            f2 = evaluate(z + 0.5 * h * f1, 3 * j + 1, r1, r2)[0]
-            f3 = evaluate(z + 0.5 * h * f2, 3 * j + 1, r1, r2)[0]
-            f4 = evaluate(z + h * f3, 3 * j + 2, r1, r2)[0]
-            z_a = z
-            z = z + (h / 6.0) * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
-            if not keep:
-                continue
-            _, d_b, dd_b, F_b, Fd_b = evaluate(z, 3 * j + 2, r1, r2)
-            hh = h * h / 12.0
-            lo, hi = _hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-            st[1], st[2] = np.maximum(st[1], hi), np.minimum(st[2], lo)
-            st[3] += 0.5 * h * (d_a + d_b) + hh * (dd_a - dd_b)
-            st[4] += 0.5 * h * (d_a**2 + d_b**2) + hh * 2.0 * (d_a * dd_a - d_b * dd_b)
-            st[15] += 0.5 * h * (d_a**3 + d_b**3) + hh * 3.0 * (d_a**2 * dd_a - d_b**2 * dd_b)
-            st[16] += 0.5 * h * (d_a**4 + d_b**4) + hh * 4.0 * (d_a**3 * dd_a - d_b**3 * dd_b)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                st[5] += np.where((d_a < 0) & (d_b < 0), h, np.where(d_a < 0, h * d_a / (d_a - d_b),
-                                                                      np.where(d_b < 0, h * d_b / (d_b - d_a), 0.0)))
-            lo, hi = _hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
-            st[6], st[7] = np.maximum(st[6], hi), np.minimum(st[7], lo)
-            st[8] += 0.5 * h * (F_a + F_b) + hh * (Fd_a - Fd_b)
-            st[9] += 0.5 * h * (F_a**2 + F_b**2) + hh * 2.0 * (F_a * Fd_a - F_b * Fd_b)
-            lo, hi = _hermite_extrema(z_a[0], z_a[5], z[0], z[5], h)
-            st[10] = np.maximum(st[10], np.maximum(hi, -lo))
-            st[11] += 0.5 * h * (z_a[0] ** 2 + z[0] ** 2) + hh * 2.0 * (z_a[0] * z_a[5] - z[0] * z[5])
-            st[12] += 0.5 * h * (z_a[3] ** 2 + z[3] ** 2) + hh * 2.0 * (z_a[3] * z_a[8] - z[3] * z[8])
-            lo, hi = _hermite_extrema(z_a[2], z_a[7], z[2], z[7], h)
-            st[13], st[14] = np.maximum(st[13], hi), np.minimum(st[14], lo)
-    st[0] = np.maximum(st[1], -st[2])
-    stats[:] = st.T
 
 
 def natural_frequencies(mass_pinion: float, mass_gear: float, equivalent_mass: float, mesh_stiffness: ArrayLike,

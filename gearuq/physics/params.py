@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -239,7 +240,7 @@ class GearPair:
     def __post_init__(self) -> None:
         _check_fields(self)
 
-    def replace(self, **changes: Any) -> "GearPair":
+    def replace(self, **changes: Any) -> GearPair:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
 
@@ -294,15 +295,17 @@ class ModelSettings:
                                description="mesh damping c_m = 2 zeta_m sqrt(k_m m_e): with the 'time_varying' "
                                            "k_m(t) or the 'constant' mean stiffness",
                                source="[P 4] spec 6", choices=("time_varying", "constant"))
-    steps_per_mesh: int = _param(80, symbol="-", unit="-",
+    steps_per_mesh: int = _param(128, symbol="-", unit="-",
                                  description="RK4 steps per mesh period (steps are also split at every "
-                                             "stiffness jump)",
-                                 source="[A] chosen by the solve_ivp and step-halving tests",
+                                             "stiffness jump, and per sample at every switch of the "
+                                             "contact-loss force law)",
+                                 source="[A] spec 6; chosen by the solve_ivp and step-halving tests",
                                  lower=16, upper=4096, integer=True)
-    transient_meshes: int = _param(60, symbol="-", unit="-",
+    transient_meshes: int = _param(100, symbol="-", unit="-",
                                    description="mesh periods integrated and discarded before the record "
-                                               "(60 = 0.075 s at 800 Hz)",
-                                   source="[A] spec 6", lower=0, upper=100000, integer=True)
+                                               "(100 = 0.125 s at 800 Hz)",
+                                   source="[A] spec 6; chosen by the longer-transient tests",
+                                   lower=0, upper=100000, integer=True)
     record_hunting_periods: int = _param(1, symbol="-", unit="-",
                                          description="hunting periods (lcm(z1, z2) meshes) kept in the record",
                                          source="spec 6", lower=1, upper=100, integer=True)
@@ -410,7 +413,7 @@ class ModelConfig:
     settings: ModelSettings = field(default_factory=ModelSettings)
     defaults: SampleParameters = field(default_factory=SampleParameters)
 
-    def replace(self, **changes: Any) -> "ModelConfig":
+    def replace(self, **changes: Any) -> ModelConfig:
         """A copy with parameters changed by name, whichever group they belong to.
 
         >>> cfg = preset("paper").replace(torque=60.0, contact_mode="series")

@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,8 +31,8 @@ from numpy.typing import ArrayLike, NDArray
 from ._validation import require_choice, require_in_range, require_positive
 from .contact import (
     _below_elastic,
-    _RoughState,
     _rough_state,
+    _RoughState,
     _solve_single,
     _take_constants,
     curvature_coefficient,

@@ -15,12 +15,13 @@ References
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validation import require_in_range, require_positive
-from .params import TABLE2_D, TABLE2_G, TABLE2_RA_UM
+from .params import TABLE2_D, TABLE2_G, TABLE2_RA_UM, ModelConfig
 
 __all__ = [
     "wm_term_count",
@@ -32,6 +33,7 @@ __all__ = [
     "fractal_parameters_from_ra",
     "ra_from_fractal_dimension",
     "ra_from_roughness_scale",
+    "wear_roughness",
     "RA_TABLE_RANGE_UM",
 ]
 
@@ -217,3 +219,30 @@ def ra_from_roughness_scale(G: ArrayLike, *, extrapolate: bool = False) -> NDArr
     if not extrapolate and (np.any(log_g < _LOG_G[0] - 1e-12) or np.any(log_g > _LOG_G[-1] + 1e-12)):
         raise ValueError(f"G must satisfy {TABLE2_G[0]:g} <= G <= {TABLE2_G[-1]:g} m (Table 2) unless extrapolate=True")
     return 10.0 ** _interp_extrap(log_g, _LOG_G, _LOG_RA)
+
+
+def wear_roughness(config: ModelConfig, values: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
+    """The RMS roughness R_rms that feeds the wear coefficient (P Eq 8), per sample [m].
+
+    ``rrms_source = 'ra'``: the Gaussian sqrt(pi/2) Ra; ``'wm'``: the RMS of the W-M profile (Eq 9) of
+    (D, G) in ``values``, phase-averaged in closed form (``roughness_realisation = 'closed_form'``), or
+    one realisation for the whole study (``'study'``, seeded by ``surface_seed``), or one per sample
+    (``'per_sample'``, seeded by a per-sample ``surface_seed`` input).
+    """
+    s = config.settings
+    if s.rrms_source == "ra":
+        if "Ra" not in values:
+            raise ValueError("rrms_source 'ra' needs Ra (a sampled input or a default)")
+        return math.sqrt(math.pi / 2.0) * values["Ra"] * 1e-6
+    n_terms = wm_term_count(s.wm_points, s.wm_gamma)
+    D, G = values["D"], values["G"]
+    if s.roughness_realisation == "closed_form":
+        return wm_rms_closed_form(D, G, length_scale=s.wm_length_scale, gamma=s.wm_gamma, n_terms=n_terms)
+    x = np.arange(s.wm_points) / s.wm_points * s.wm_length_scale
+    if s.roughness_realisation == "study":
+        phases = wm_phases(s.surface_seed, 1, n_terms)
+    else:
+        if "surface_seed" not in values:
+            raise ValueError("roughness_realisation 'per_sample' needs a per-sample 'surface_seed' input")
+        phases = np.concatenate([wm_phases(int(seed), 1, n_terms) for seed in values["surface_seed"]])
+    return rms_roughness(wm_profile(x, D, G, phases, length_scale=s.wm_length_scale, gamma=s.wm_gamma))

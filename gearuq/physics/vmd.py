@@ -77,7 +77,7 @@ def _admm_loops(
     tau: float,
     tol: float,
     max_iter: int,
-    hold_dc: bool,
+    hold: NDArray[np.bool_],
     eps: float,
     u_re: NDArray[np.float64],
     u_im: NDArray[np.float64],
@@ -167,7 +167,7 @@ def _admm_loops(
                         p = new_re * new_re + new_im * new_im
                         num += freq[m] * p
                         den += p
-                if den > 0.0 and not (hold_dc and k == 0):
+                if den > 0.0 and not hold[k]:
                     om[k] = num / den
             if tau != 0.0:
                 for m in range(n_bins):  # lambda += tau (sum_k u_hat_k - f_hat) = lambda - tau r
@@ -190,7 +190,7 @@ def _admm_numpy(
     tau: float,
     tol: float,
     max_iter: int,
-    hold_dc: bool,
+    hold: NDArray[np.bool_],
     eps: float,
     u_re: NDArray[np.float64],
     u_im: NDArray[np.float64],
@@ -238,7 +238,7 @@ def _admm_numpy(
             diff += np.sum(dre * dre + dim * dim, axis=-1)
             ur[:, k] = new_re
             ui[:, k] = new_im
-            if not (hold_dc and k == 0):
+            if not hold[k]:
                 p = new_re * new_re + new_im * new_im
                 num = np.sum(freq * p, axis=-1)
                 den = np.sum(p, axis=-1)
@@ -321,7 +321,9 @@ def vmd(
     tol: float = 1e-7,
     max_iter: int = 500,
     dc: bool = False,
-    init: str = "uniform",
+    init: str | ArrayLike = "uniform",
+    periodic: bool = False,
+    hold: ArrayLike | None = None,
     backend: str = "auto",
 ) -> VMDResult:
     r"""Variational Mode Decomposition of a batch of real signals [1]_.
@@ -346,8 +348,19 @@ def vmd(
     dc : bool
         If True, mode 0 is kept at centre frequency 0 (it carries the mean and
         the low-frequency content).
-    init : {'uniform', 'zero'}
-        Initial centre frequencies: omega_k = 0.5 k / K (k = 0..K-1), or all 0.
+    init : {'uniform', 'zero'} or array_like of shape (n_modes,)
+        Initial centre frequencies: omega_k = 0.5 k / K (k = 0..K-1), all 0, or
+        the given values [cycles per sample] in [0, 0.5) (for a deterministic
+        start on known spectral lines, e.g. the mesh harmonics).
+    hold : array_like of bool, shape (n_modes,), optional
+        Modes whose centre frequency stays at its initial value (``dc`` holds
+        mode 0 at 0; this holds any mode, e.g. at a known spectral line).
+    periodic : bool
+        If True, the signal is one period of a periodic signal and is decomposed
+        as it is, with periodic boundaries; the mirror extension of step 1
+        (below) is for a record that is not periodic, and would add edge effects
+        to one that is. A decomposition of a periodic signal commutes with
+        circular shifts of it.
     backend : {'auto', 'numpy', 'numba'}
         ``'numba'``: compiled single-threaded kernel (compiled and cached on
         first use); ``'numpy'``: pure numpy, vectorised across the batch;
@@ -375,7 +388,8 @@ def vmd(
 
     1. Each signal of length N is mirror-extended by h = floor(N/2) samples on
        each side, f_m = [f[h-1::-1], f, f[:N-h-1:-1]], length T = N + 2h,
-       which suppresses the boundary effects of the periodic FFT.
+       which suppresses the boundary effects of the periodic FFT (with
+       ``periodic``: h = 0, T = N, the signal as it is).
     2. Only the one-sided spectrum f_hat(m), bins m = 0 .. ceil(T/2) - 1 at
        frequencies m / T [cycles per sample] (DC included, the Nyquist bin of
        an even T excluded), is iterated.
@@ -439,19 +453,29 @@ def vmd(
     tol = float(require_positive("tol", tol))
     if not isinstance(dc, (bool, np.bool_)):
         raise ValueError(f"dc must be True or False; got {dc!r}")
-    require_choice("init", init, _INITS)
+    if isinstance(init, str):
+        require_choice("init", init, _INITS)
+        omega_init = 0.5 * np.arange(n_modes) / n_modes if init == "uniform" else np.zeros(n_modes)
+    else:
+        omega_init = np.array(as_float_array("init", init), dtype=float)
+        if omega_init.shape != (n_modes,):
+            raise ValueError(f"init must be 'uniform', 'zero' or {n_modes} centre frequencies; "
+                             f"got shape {omega_init.shape}")
+        require_in_range("init", omega_init, 0.0, 0.5, upper_open=True)
     kernel = _resolve_backend(backend)
 
-    if init == "uniform":
-        omega_init = 0.5 * np.arange(n_modes) / n_modes
-    else:
-        omega_init = np.zeros(n_modes)
     if dc:
         omega_init[0] = 0.0
+    held = np.zeros(n_modes, dtype=np.bool_)
+    if hold is not None:
+        held = np.array(np.broadcast_to(np.asarray(hold), (n_modes,)), dtype=np.bool_)
+    held[0] |= bool(dc)
 
     # 1. Mirror extension and one-sided spectrum.
-    half = n_time // 2
-    mirrored = np.concatenate((x[:, :half][:, ::-1], x, x[:, n_time - half :][:, ::-1]), axis=1)
+    if not isinstance(periodic, (bool, np.bool_)):
+        raise ValueError(f"periodic must be True or False; got {periodic!r}")
+    half = 0 if periodic else n_time // 2
+    mirrored = x if periodic else np.concatenate((x[:, :half][:, ::-1], x, x[:, n_time - half:][:, ::-1]), axis=1)
     n_mirror = mirrored.shape[1]
     n_bins = (n_mirror + 1) // 2  # bins 0 .. ceil(T/2) - 1: no Nyquist bin
     f_hat = np.fft.rfft(mirrored, axis=-1)[:, :n_bins]
@@ -473,7 +497,7 @@ def vmd(
     converged = np.zeros(n_signals, dtype=np.bool_)
     if n_signals:
         kernel(
-            f_re, f_im, freq, scale, omega_init, alpha, tau, tol, max_iter, bool(dc), _EPS,
+            f_re, f_im, freq, scale, omega_init, alpha, tau, tol, max_iter, held, _EPS,
             u_re, u_im, omega, iterations, converged,
         )
 

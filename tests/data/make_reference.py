@@ -4,8 +4,10 @@ Run: python tests/data/make_reference.py   (takes a minute: the numpy path loops
 
 The optimised (numba) chain must reproduce these within 1e-9 relative (tests/physics/test_reference.py).
 Samples: the paper's 4 x 4 grid (Ra 0.4..3.2 um x N 0..1.5e8, linear mesh, includes Ra 3.2 at N = 1.5e8),
-8 samples over the main study's ranges (linear mesh), and 4 with contact loss on that never separate
-(impacting samples are excluded: impacts amplify rounding differences beyond 1e-9, see test_dynamics.py).
+8 samples over the main study's ranges (linear mesh), 4 with contact loss on that never separate, 6 that
+separate (every switch of the force law is found to rounding in both paths, so impacts no longer amplify
+rounding differences) and 2 in back-flank contact (Ra 3.2 at N = 1.5e8 with a 20 um backlash, and the
+roughest, most loaded and most worn corner of the main study with the default 0.1 mm).
 """
 
 from __future__ import annotations
@@ -27,11 +29,20 @@ def cases() -> list[dict]:
              "torque": rng.uniform(35.0, 65.0, 8), "meshing_count": rng.uniform(0.5e8, 1.5e8, 8)}
     smooth = {"D": np.array([1.55, 1.58, 1.50, 1.60]), "G": np.array([4e-12, 3.5e-12, 5e-12, 3e-12]),
               "torque": np.array([40.0, 55.0, 60.0, 50.0]), "meshing_count": np.array([1e8, 1.5e8, 0.6e8, 1.2e8])}
+    separating = {"D": np.array([1.4124907825721806, 1.42, 1.44, 1.45, 1.405, 1.43]),
+                  "G": np.array([6.832080168374365e-12, 8e-12, 8e-12, 1.1e-11, 6.6e-12, 9e-12]),
+                  "torque": np.array([49.299395925669515, 55.0, 50.0, 45.0, 61.5, 38.0]),
+                  "meshing_count": np.array([141248488.01439628, 1.0e8, 1.2e8, 1.0e8, 1.3e8, 1.45e8])}
+    back_flank = {"D": np.array([1.417, 1.40]), "G": np.array([0.997e-11, 1.1e-11]), "torque": np.array([50.0, 65.0]),
+                  "meshing_count": np.array([1.5e8, 1.5e8]), "backlash": np.array([20e-6, 1e-4])}
     return [
         {"name": "paper_grid", "preset": "paper", "changes": {}, "inputs": paper_grid_inputs()},
         {"name": "sobol_ranges", "preset": "paper", "changes": {}, "inputs": sobol},
         {"name": "contact_loss_no_separation", "preset": "paper", "changes": {"contact_loss": True},
          "inputs": smooth},
+        {"name": "contact_loss_separating", "preset": "paper", "changes": {"contact_loss": True},
+         "inputs": separating},
+        {"name": "back_flank_contact", "preset": "paper", "changes": {"contact_loss": True}, "inputs": back_flank},
     ]
 
 
@@ -40,8 +51,12 @@ def main() -> None:
     for case in cases():
         cfg = preset(case["preset"], **case["changes"])
         r = evaluate_chain(case["inputs"], cfg, outputs=DEFAULT_OUTPUTS, backend="numpy")
-        if case["changes"].get("contact_loss"):
+        if case["name"] == "contact_loss_no_separation":
             assert np.all(r["contact_loss_fraction"] == 0.0), "a reference sample separates"
+        if case["name"] == "contact_loss_separating":
+            assert np.all(r["contact_loss_fraction"] > 0.0), "a reference sample does not separate"
+        if case["name"] == "back_flank_contact":
+            assert np.all(r["back_flank_contact_fraction"] > 0.0), "a reference sample has no back-flank contact"
         out.append({
             "name": case["name"], "preset": case["preset"], "changes": case["changes"],
             "inputs": {k: np.asarray(v).tolist() for k, v in case["inputs"].items()},

@@ -44,11 +44,21 @@ def test_integration_grid_splits_at_the_jumps():
     assert_allclose(np.sum(grid.end - grid.start), 1.0, rtol=1e-14)
 
 
+def test_integration_grid_records_every_uniform_node_for_any_step_count():
+    """Each uniform node starts exactly one sub-step (once a float-rounding mismatch lost 4 of 74 nodes, and the
+    record had NaN there)."""
+    for M in range(16, 400):
+        grid = integration_grid(GEO, M)
+        assert sorted(grid.record[grid.record >= 0].tolist()) == list(range(M)), M
+        assert np.all(np.diff(grid.start) > 0.0) and grid.n_sub <= M + 2, M
+        assert_allclose(grid.start[grid.record >= 0], np.arange(M) / M, rtol=0.0, atol=1e-15)
+
+
 def _constant_tables(n, n_sub, k, e=0.0):
     shape = (n, n_sub, 3)
     zero = np.zeros(shape)
     return DynamicTables(np.full(shape, k), zero, np.full(shape, 2 * 0.07 * np.sqrt(k * M_E)), zero,
-                         np.full(shape, e), zero, zero, zero)
+                         np.full(shape, e), zero, zero, zero, zero, zero, zero)
 
 
 def _params(n, F=2217.0, A_l=0.0):
@@ -118,6 +128,19 @@ def test_step_halving_changes_outputs_by_less_than_a_tenth_of_a_percent():
     fine = evaluate_chain(inputs, CFG.replace(steps_per_mesh=2 * CFG.settings.steps_per_mesh), outputs=outs)
     for name in outs:
         assert_allclose(base[name], fine[name], rtol=1e-3, err_msg=name)
+
+
+@pytest.mark.slow
+def test_step_halving_changes_no_output_by_more_than_a_tenth_of_a_percent_on_the_paper_grid():
+    """Every feature of the linear mesh on the paper's 16 samples (the meaning of 0.1 %: tests/physics/_halving.py)."""
+    from gearuq.physics.chain import paper_grid_inputs
+
+    from ._halving import assert_halving_within_a_tenth_of_a_percent
+
+    base = evaluate_chain(paper_grid_inputs(), CFG)
+    fine = evaluate_chain(paper_grid_inputs(), CFG.replace(steps_per_mesh=2 * CFG.settings.steps_per_mesh))
+    static = np.full(16, 50.0 / GEO.pinion.base_radius)
+    assert len(assert_halving_within_a_tenth_of_a_percent(base, fine, static)) >= 35
 
 
 def test_longer_transient_changes_outputs_by_less_than_a_tenth_of_a_percent():

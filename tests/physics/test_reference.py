@@ -22,6 +22,10 @@ def test_reference_covers_the_required_samples():
     pairs = set(zip(grid["inputs"]["Ra"], grid["inputs"]["meshing_count"]))
     assert (3.2, 1.5e8) in pairs
     assert sum(len(c["inputs"]["meshing_count"]) for c in DATA) >= 16
+    separating = next(c for c in DATA if c["name"] == "contact_loss_separating")["outputs"]
+    assert len(separating["contact_loss_fraction"]) >= 6 and min(separating["contact_loss_fraction"]) > 0.0
+    back = next(c for c in DATA if c["name"] == "back_flank_contact")["outputs"]
+    assert min(back["back_flank_contact_fraction"]) > 0.0 and max(back["mesh_force_min"]) < 0.0
 
 
 @pytest.mark.parametrize("case", DATA, ids=[c["name"] for c in DATA])

@@ -256,6 +256,10 @@ def test_numba_backend_without_numba(monkeypatch):
         ({"max_iter": 10.0}, "max_iter"),
         ({"dc": "yes"}, "dc"),
         ({"init": "random"}, "init"),
+        ({"init": [0.1, 0.2]}, "init"),
+        ({"init": [0.1, 0.2, 0.3, 0.5]}, "init"),
+        ({"init": [0.1, 0.2, -0.3, 0.4]}, "init"),
+        ({"periodic": 1}, "periodic"),
         ({"backend": "gpu"}, "backend"),
     ],
 )
@@ -284,3 +288,30 @@ def test_shapes_and_ranges_for_any_length(n_time, n_modes, seed):
     assert np.all((res.centre_frequency >= 0) & (res.centre_frequency < 0.5))
     assert np.all(np.diff(res.centre_frequency, axis=1) >= 0)
     assert np.all((res.iterations >= 1) & (res.iterations <= 40))
+
+
+def test_explicit_start_and_held_modes():
+    """A held mode keeps its initial centre frequency exactly; the others adapt from their given start."""
+    x = four_tones()
+    for backend in ("numpy", "numba"):
+        res = vmd(x, n_modes=4, init=[0.02, 0.1, 0.2, 0.3], hold=[False, True, False, True], backend=backend)
+        assert res.centre_frequency[0, 1] == 0.1 and res.centre_frequency[0, 3] == 0.3
+        assert res.centre_frequency[0, 0] != 0.02 and res.centre_frequency[0, 2] != 0.2
+    a = vmd(x, n_modes=4, init=[0.02, 0.1, 0.2, 0.3], hold=[False, True, False, True], backend="numpy")
+    b = vmd(x, n_modes=4, init=[0.02, 0.1, 0.2, 0.3], hold=[False, True, False, True], backend="numba")
+    assert_allclose(a.modes, b.modes, rtol=0, atol=1e-10 * np.abs(x).max())
+    dc = vmd(x, n_modes=4, dc=True)
+    held = vmd(x, n_modes=4, init=0.5 * np.arange(4) / 4, hold=[True, False, False, False])
+    assert_array_equal(dc.modes, held.modes)  # dc is holding mode 0 at its start, 0
+
+
+def test_a_periodic_signal_decomposes_as_such_and_commutes_with_circular_shifts():
+    x = four_tones()
+    n = x.shape[-1]
+    res = vmd(x, n_modes=4, periodic=True)
+    shifted = vmd(np.roll(x, 123, axis=-1), n_modes=4, periodic=True)
+    assert_allclose(shifted.modes, np.roll(res.modes, 123, axis=-1), atol=1e-10 * np.abs(x).max())
+    assert_allclose(shifted.centre_frequency, res.centre_frequency, rtol=1e-10)
+    mirrored = vmd(np.roll(x, 123, axis=-1), n_modes=4)
+    assert np.abs(mirrored.modes - np.roll(vmd(x, n_modes=4).modes, 123, axis=-1)).max() > 1e-3 * np.abs(x).max()
+    assert res.modes.shape == (1, 4, n)

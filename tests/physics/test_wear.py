@@ -124,3 +124,31 @@ def test_wear_inputs_are_validated(mesh):
         wear(mesh, -1.0)
     with pytest.raises(ValueError, match="gear_meshing must be one of"):
         wear(mesh, gear_meshing="both")
+
+
+def test_the_wear_difference_to_the_spec_prototype_is_the_load_sharing_alone():
+    """Ra 3.2, N = 1e8: 0.0436 mm with Hertz contact in the load sharing (the spec's prototype), 0.0428 mm with the
+    rough contact's stiffness in it (P Eq 7 with K_i of the rough pair). Swapping only the pair loads between the
+    two stiffness models swaps the wear exactly, so their 1.8 % difference is the load sharing and nothing else.
+    Both readings of P Eq 7 (K_total = K_1 + K_2, or the mesh stiffness of Eq 32) give the same loads without
+    inter-tooth coupling, hence 0.0428 mm: the spec's 0.0411 mm for rough sharing (4 % below) was wrong."""
+    import dataclasses
+
+    ra = {"Ra": [3.2]}
+    rough = tvms(CFG, ra, n_phase=481)
+    hertz = tvms(preset("paper", contact_mode="hertz"), ra, n_phase=481)
+    rq = RQ[3:]
+
+    def depth(m):
+        return tooth_wear(GEO, m, meshing_count=1e8, rms_roughness=rq, pressure_viscosity=2.2e-8).max_depth()[0][0]
+
+    assert depth(hertz) == pytest.approx(0.0436e-3, rel=2e-3)
+    assert depth(rough) == pytest.approx(0.0428e-3, rel=2e-3)
+    assert depth(dataclasses.replace(hertz, pair_force=rough.pair_force)) == pytest.approx(depth(rough), rel=1e-12)
+    assert depth(dataclasses.replace(rough, pair_force=hertz.pair_force)) == pytest.approx(depth(hertz), rel=1e-12)
+    # P Eq 7, both readings of K_total, with the rough pair stiffnesses K_i
+    K = np.nan_to_num(rough.pair_stiffness)
+    for K_total in (K.sum(axis=-1), rough.stiffness):
+        loads = rough.total_force[:, None, None] * K / K_total[..., None]
+        np.testing.assert_allclose(loads, rough.pair_force, rtol=1e-9, atol=1e-9)
+        assert depth(dataclasses.replace(rough, pair_force=loads)) == pytest.approx(0.0428e-3, rel=2e-3)
