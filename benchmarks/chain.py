@@ -92,13 +92,14 @@ def naive(n: int) -> tuple[float, float]:
 
 
 def peak_memory_gib(n: int) -> float:
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     code = (
-        "import resource, numpy as np, sys; sys.path.insert(0, %r);"
+        f"import resource, numpy as np, sys; sys.path.insert(0, {root!r});"
         "from benchmarks.chain import sobol_like_inputs, OUTPUTS;"
         "from gearuq.physics.chain import evaluate_chain;"
-        "evaluate_chain(sobol_like_inputs(%d), outputs=OUTPUTS);"
+        f"evaluate_chain(sobol_like_inputs({n}), outputs=OUTPUTS);"
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
-    ) % (os.path.dirname(os.path.dirname(os.path.abspath(__file__))), n)
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     return int(out.strip().splitlines()[-1]) / 2**20  # ru_maxrss is in KiB on Linux
 

@@ -3,7 +3,8 @@
 :func:`gearuq.physics._dynamics_numpy.simulate_numpy` is the plain numpy mirror of this kernel; a
 test compares the two. Every array is addressed by the named indices of :mod:`._dynamics_layout`;
 the statistics of a piece and the refinement of a sub-step at the switching instants of the
-contact-loss force law are the shared scalar functions of :mod:`._dynamics_scalar`, compiled here.
+contact-loss force law are the shared scalar functions of :mod:`._dynamics_scalar` and
+:mod:`._dynamics_events`, compiled here.
 
 The common step of a sub-step is integrated in registers with the force law of the current piece.
 With contact loss it is checked at its stages and end (and, in free flight, on the cubic
@@ -16,11 +17,10 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
+from ._dynamics_events import WORK_ROWS, refine_substep
 from ._dynamics_layout import (
-    RECORD_DEFLECTION,
-    RECORD_MESH_FORCE,
-    RECORD_PINION_DISPLACEMENT,
     BACK,
     BACK_CONTACT_TIME,
     BACKLASH,
@@ -61,6 +61,9 @@ from ._dynamics_layout import (
     PINION_ANGULAR_FREQUENCY,
     PINION_SQUARE_INTEGRAL,
     PINION_X_SQUARE_INTEGRAL,
+    RECORD_DEFLECTION,
+    RECORD_MESH_FORCE,
+    RECORD_PINION_DISPLACEMENT,
     STATIC_FORCE,
     STATS_MAXIMA,
     STATS_MINIMA,
@@ -85,20 +88,16 @@ from ._dynamics_layout import (
     Y2,
     P,
 )
-from ._dynamics_scalar import (
-    WORK_ROWS,
-    force,
-    force_rate,
-    hermite_extrema,
-    mode_of,
-    negative_fraction,
-    refine_substep,
-)
+from ._dynamics_scalar import force, force_rate, hermite_extrema, mode_of, negative_fraction
+
+Array = NDArray[np.float64]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def simulate_kernel(tab, sin1, cos1, sin2, cos2, h_sub, phase_span, record, jump, par, z0, n_tr, n_rec,
-                    M, contact_loss, keep_series, uniform, stats):  # pragma: no cover - compiled; mirrored in numpy
+def simulate_kernel(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array,
+                    record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array, z0: Array, n_tr: int, n_rec: int,
+                    M: int, contact_loss: bool, keep_series: bool, uniform: Array,
+                    stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
     """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`; fills ``uniform`` and ``stats``."""
     n = tab.shape[0]
     n_sub = h_sub.shape[0]

@@ -1,7 +1,7 @@
 """Array layouts shared by the RK4 integrators of :mod:`gearuq.physics.dynamics`, each entry by name.
 
 The numba kernel (:mod:`._dynamics_kernel`), its numpy mirror (:mod:`._dynamics_numpy`) and the
-per-sample event code both use (:mod:`._dynamics_scalar`) address every array below through these
+scalar code both use (:mod:`._dynamics_scalar`, :mod:`._dynamics_events`) address every array below through these
 constants, never by a bare number: renaming an entry fails at import, reordering one moves both
 kernels together. ``tests/physics/test_dynamics_layout.py`` checks that the indices are distinct,
 cover each layout and that both kernels fill every statistic.

@@ -4,7 +4,7 @@ The same steps, the same arithmetic in the same order and the same statistics as
 kernel (a test compares the two to rounding); the common step of every sample is one numpy
 expression per stage. The few (sample, sub-step) pairs that leave their piece of the contact-loss
 force law, and the few steps whose deflection crosses zero, go to the shared scalar functions of
-:mod:`._dynamics_scalar`, run here as plain Python.
+:mod:`._dynamics_scalar` and :mod:`._dynamics_events`, run here as plain Python.
 """
 
 from __future__ import annotations
@@ -12,10 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ._dynamics_events import WORK_ROWS, refine_substep
 from ._dynamics_layout import (
-    RECORD_DEFLECTION,
-    RECORD_MESH_FORCE,
-    RECORD_PINION_DISPLACEMENT,
     BACK,
     BACK_CONTACT_TIME,
     BACKLASH,
@@ -56,6 +54,9 @@ from ._dynamics_layout import (
     PINION_ANGULAR_FREQUENCY,
     PINION_SQUARE_INTEGRAL,
     PINION_X_SQUARE_INTEGRAL,
+    RECORD_DEFLECTION,
+    RECORD_MESH_FORCE,
+    RECORD_PINION_DISPLACEMENT,
     STATIC_FORCE,
     STATS_MAXIMA,
     STATS_MINIMA,
@@ -80,7 +81,7 @@ from ._dynamics_layout import (
     Y2,
     P,
 )
-from ._dynamics_scalar import WORK_ROWS, negative_fraction, refine_substep
+from ._dynamics_scalar import negative_fraction
 
 __all__ = ["simulate_numpy", "hermite_extrema"]
 

@@ -167,7 +167,7 @@ def evaluate_chain(
         "contact_stiffness_mean": path_average(grid, mesh.contact_stiffness),
         "rms_roughness": R_rms, "fractal_dimension": values["D"], "fractal_scale": values["G"],
     })
-    if "deflection" in want:
+    if "deflection" in want and response.mesh_force is not None and response.pinion_displacement is not None:
         out.update(deflection=response.deflection, mesh_force=response.mesh_force,
                    pinion_displacement=response.pinion_displacement)
     if "wear_pinion" in want:

@@ -26,8 +26,11 @@ Zhu, J. Tribol. 132 (2010) 011401; Mo, Wang et al., Nonlinear Dyn. (2023).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -64,7 +67,8 @@ def _expm1_over_x(x: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(small, 1.0 + 0.5 * x, np.expm1(safe) / safe)
 
 
-def _power_integral(log_lo: NDArray[np.float64], log_hi: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
+def _power_integral(log_lo: NDArray[np.float64], log_hi: NDArray[np.float64],
+                    q: NDArray[np.float64]) -> NDArray[np.float64]:
     """int_lo^hi a^q da for lo = exp(log_lo), hi = exp(log_hi); 0 when hi <= lo. Stable as q -> -1."""
     p = q + 1.0
     width = np.maximum(log_hi - log_lo, 0.0)
@@ -115,10 +119,13 @@ class FractalContactConstants:
     def expand(self, ndim: int) -> FractalContactConstants:
         """View with trailing singleton axes, to broadcast against (n_samples, ...) arrays."""
         shape = (-1,) + (1,) * (ndim - 1)
-        return FractalContactConstants(
-            *(np.reshape(getattr(self, n), shape) if n != "contact_modulus" else self.contact_modulus
-              for n in self.__dataclass_fields__)
-        )
+        return self.map(lambda a: np.reshape(a, shape))
+
+    def map(self, func: Callable[[NDArray[np.float64]], NDArray[np.float64]]) -> FractalContactConstants:
+        """The constants with ``func`` applied to every per-sample array (the scalar modulus kept)."""
+        arrays: dict[str, Any] = {n: func(getattr(self, n)) for n in self.__dataclass_fields__
+                                  if n != "contact_modulus"}
+        return dataclasses.replace(self, **arrays)
 
 
 def fractal_contact_constants(
@@ -152,13 +159,15 @@ def fractal_contact_constants(
     D, G, H = np.broadcast_arrays(D, G, H)
     ln_gamma = math.log(gamma)
     psi = domain_extension_factor(D)
-    log_a_ec = 2.0 * np.log(G) + (math.log(ln_gamma) + 2.0 * np.log(2.0 * contact_modulus / (hardness_coefficient * H))) / (D - 1.0)
+    log_a_ec = 2.0 * np.log(G) + (math.log(ln_gamma)
+                                  + 2.0 * np.log(2.0 * contact_modulus / (hardness_coefficient * H))) / (D - 1.0)
     a_ec = np.exp(log_a_ec)
     a_epc = np.exp(log_a_ec - math.log(KE_EP1_RATIO) / (D - 1.0))
     a_pc = np.exp(log_a_ec - math.log(KE_EP2_RATIO) / (D - 1.0))
     c_e = 4.0 * contact_modulus * G ** (D - 1.0) * math.sqrt(ln_gamma) / (3.0 * math.pi)
     c_n = 0.5 * D * psi ** ((2.0 - D) / 2.0)
-    return FractalContactConstants(D.copy(), G.copy(), psi, a_ec, a_epc, a_pc, H.copy(), float(contact_modulus), c_e, c_n)
+    return FractalContactConstants(D.copy(), G.copy(), psi, a_ec, a_epc, a_pc, H.copy(), float(contact_modulus), c_e,
+                                   c_n)
 
 
 def _load_integral(c: FractalContactConstants, log_aL: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -236,8 +245,7 @@ def largest_spot_area(
     ndim = max(F.ndim, c.D.ndim)
     shape = np.broadcast_shapes(F.shape, c.expand(ndim).D.shape)
     cb = _broadcast_constants(c, shape)
-    cf = FractalContactConstants(*(np.ravel(getattr(cb, n)) if n != "contact_modulus" else cb.contact_modulus
-                                   for n in cb.__dataclass_fields__))
+    cf = cb.map(np.ravel)
     u0 = (np.log(np.broadcast_to(initial, shape)).astype(float).ravel() if initial is not None
           else np.log(cf.area_elastic) + 10.0)
     u = _solve_single(cf, _below_elastic(cf), np.broadcast_to(F, shape).ravel(), u0, rtol=rtol, max_iter=max_iter)
@@ -247,17 +255,12 @@ def largest_spot_area(
 def _broadcast_constants(c: FractalContactConstants, shape: tuple[int, ...]) -> FractalContactConstants:
     if c.D.shape == shape:
         return c
-    c = c.expand(len(shape))
-    return FractalContactConstants(
-        *(np.broadcast_to(getattr(c, n), shape) if n != "contact_modulus" else c.contact_modulus
-          for n in c.__dataclass_fields__)
-    )
+    return c.expand(len(shape)).map(lambda a: np.broadcast_to(a, shape))
 
 
-def _take_constants(c: FractalContactConstants, idx: tuple[NDArray[np.intp], ...]) -> FractalContactConstants:
-    return FractalContactConstants(
-        *(getattr(c, n)[idx] if n != "contact_modulus" else c.contact_modulus for n in c.__dataclass_fields__)
-    )
+def _take_constants(c: FractalContactConstants,
+                    idx: NDArray[np.intp] | tuple[NDArray[np.intp], ...]) -> FractalContactConstants:
+    return c.map(lambda a: a[idx])
 
 
 # --- the rough-contact state of one pair as a function of u = ln a_L, and the largest-spot solve ---------------
@@ -296,7 +299,8 @@ def _rough_state(c: FractalContactConstants, below: tuple[NDArray[np.float64], N
     return _RoughState(F, dF, K, dK)
 
 
-def _solve_single(c: FractalContactConstants, below, F_target: NDArray[np.float64],
+def _solve_single(c: FractalContactConstants, below: tuple[NDArray[np.float64], NDArray[np.float64]],
+                  F_target: NDArray[np.float64],
                   u0: NDArray[np.float64], rtol: float = 1e-14, max_iter: int = 100) -> NDArray[np.float64]:
     """ln a_L with F(a_L) = F_target, flat arrays; safeguarded Newton per element."""
     u = u0.copy()
@@ -401,7 +405,8 @@ def fractal_contact_stiffness(
     stiff_slope = 0.5 * cb.D + _spot_stiffness(cb, log_aL) * scale / k_int
     load_slope = 0.5 * cb.D + _spot_load(cb, log_aL) * scale / f_int
     lam = curvature_coefficient(F, rho1, rho2, contact_modulus=c.contact_modulus)
-    kappa = np.reshape(np.asarray(kappa_c, dtype=float), (-1,) + (1,) * (len(shape) - 1)) if np.ndim(kappa_c) else float(kappa_c)
+    kappa = (np.reshape(np.asarray(kappa_c, dtype=float), (-1,) + (1,) * (len(shape) - 1)) if np.ndim(kappa_c)
+             else float(np.asarray(kappa_c)))
     return FractalContactResult(
         stiffness=kappa * lam * K,
         unscaled_stiffness=K,

@@ -42,7 +42,7 @@ mean stiffness, discard ``transient_meshes`` periods, record the rest.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -380,18 +380,18 @@ def simulate(
         _parameter_rows(params, geometry, n), np.ascontiguousarray(_initial_state(tables, grid, params)),
         int(transient_meshes), int(record_meshes), M, bool(contact_loss), bool(keep_series), uniform, stats,
     )
-    if backend == "numpy":
-        from ._dynamics_numpy import simulate_numpy
+    from ._dynamics_numpy import simulate_numpy
 
-        simulate_numpy(*args)
-    else:
+    integrate: Callable[..., None] = simulate_numpy
+    if backend != "numpy":
         try:
             from ._dynamics_kernel import simulate_kernel
+
+            integrate = simulate_kernel
         except ImportError:
             if backend == "numba":
                 raise
-            from ._dynamics_numpy import simulate_numpy as simulate_kernel
-        simulate_kernel(*args)
+    integrate(*args)
     time = (transient_meshes + np.arange(n_time) / M) / fm
     return DynamicResponse(
         time=time,

@@ -141,7 +141,7 @@ def harmonic_amplitudes(
     """
     df = frequency[1] - frequency[0]
 
-    def at(f: Array) -> Array:
+    def at(f: NDArray[np.floating]) -> Array:
         idx = np.clip(np.rint(f / df).astype(int), 0, frequency.size - 1)
         return amplitude[..., idx]
 

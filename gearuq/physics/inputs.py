@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .params import SAMPLE_PARAMETER_NAMES, ModelConfig, parameter_info
+from .params import SAMPLE_PARAMETER_NAMES, ModelConfig, check_sample_values, parameter_info
 from .surface import fractal_parameters_from_ra
 
 __all__ = ["resolve_inputs", "batch_size"]
@@ -63,19 +63,12 @@ def resolve_inputs(config: ModelConfig, inputs: Mapping[str, Any]) -> dict[str, 
         value = inputs.get(name, defaults[name])
         if value is None:
             continue
-        info = parameter_info(name)
-        arr = np.asarray(value, dtype=float)
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} must be finite; got {arr[~np.isfinite(arr)].flat[0]!r}")
-        info.check(arr)
+        arr = check_sample_values(name, value)
         out[name] = np.array(np.broadcast_to(arr, (n,)), dtype=float)
     ra = out.get("Ra")
-    if ra is not None and "Ra" in inputs:
+    # an Ra input sets D and G; a default Ra in the configuration too, unless D or G are inputs
+    if ra is not None and ("Ra" in inputs or ("D" not in inputs and "G" not in inputs)):
         out["D"], out["G"] = fractal_parameters_from_ra(ra, extrapolate=config.settings.ra_extrapolation)
-    elif "Ra" in out and "Ra" not in inputs:
-        # a default Ra in the configuration overrides the default D and G unless they were given
-        if "D" not in inputs and "G" not in inputs:
-            out["D"], out["G"] = fractal_parameters_from_ra(ra, extrapolate=config.settings.ra_extrapolation)
     for name in AUXILIARY_INPUTS:
         if name in inputs:
             out[name] = np.array(np.broadcast_to(np.asarray(inputs[name]), (n,)))

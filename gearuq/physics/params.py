@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -452,10 +451,6 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Physically literal fractal contact stiffness; roughness then acts on vibration through wear only.
     "pure": {"kappa_c": 1.0},
 }
-PRESET_DESCRIPTIONS: dict[str, str] = {
-    "paper": "kappa_c = 1e-3, literal Table 1 inertias, contact_mode 'replace': reproduces the paper's trends",
-    "pure": "kappa_c = 1 (MB/W-K/K-E model as is), otherwise as 'paper'",
-}
 
 
 def preset(name: str = "paper", **changes: Any) -> ModelConfig:
@@ -483,11 +478,6 @@ def parameter_info(name: str) -> ParameterInfo:
         if row.name == name:
             return row
     raise ValueError(f"unknown model parameter {name!r}; see `gearuq params` for the list")
-
-
-def iter_sample_infos() -> Iterator[ParameterInfo]:
-    """Rows of the per-sample parameters."""
-    return (r for r in parameter_table() if r.group == "sample")
 
 
 def check_sample_values(name: str, values: Any) -> np.ndarray:

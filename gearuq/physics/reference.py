@@ -20,6 +20,7 @@ This is also "the naive way" a researcher would write (``method='RK45'``,
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -128,6 +129,12 @@ def _event(func: Callable[..., float], terminal: bool, direction: float) -> Call
     """``func`` marked as a ``solve_ivp`` event (its ``terminal`` and ``direction`` attributes)."""
     func.__dict__.update(terminal=terminal, direction=direction)
     return func
+
+
+def _deflection_on(kinematics: Callable[..., tuple[Any, ...]], zone: tuple[Any, ...], period: int, sol: Any,
+                   t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """delta at the times ``t`` on the dense output ``sol.sol`` of one solve_ivp segment."""
+    return np.asarray(kinematics(zone, period, t, sol.sol(t))[0])
 
 
 def _segment_negative_time(t_start: float, t_end: float, crossings: NDArray[np.float64],
@@ -351,8 +358,7 @@ def reference_response(
                     # solve_ivp sees a sign change only between its own steps: a contact or a flight shorter
                     # than a step (and starting at a switch) is found on the dense output instead
                     missed = _first_switch_on_dense_output(sol, mode, t, t_end, fm * dense_points,
-                                                           lambda s, z, zone=zone, period=period:
-                                                           kinematics(zone, period, s, z))
+                                                           functools.partial(kinematics, zone, period))
                     if missed is not None:
                         t_end, to_drive = missed
                         z_end = sol.sol(t_end)
@@ -370,9 +376,9 @@ def reference_response(
                         negative += t_end - t
                         back += t_end - t
                     elif mode != DRIVE:
-                        negative += _segment_negative_time(
-                            t, t_end, sol.t_events[-1],
-                            lambda s, sol=sol, zone=zone, period=period: kinematics(zone, period, s, sol.sol(s))[0])
+                        negative += _segment_negative_time(t, t_end, sol.t_events[-1],
+                                                           functools.partial(_deflection_on, kinematics, zone,
+                                                                             period, sol))
                 sel = (times >= t) & (times < t_end)
                 if sel.any():
                     zs = sol.sol(times[sel])

@@ -16,6 +16,9 @@ Structure of the computation:
    stiffness depends on the pair load, so the two loads are solved together
    by Newton's method on the largest-spot areas (vectorised over samples and
    positions, each element converging on its own).
+
+(Longer than the house's 500 lines on purpose: the three steps above are one computation, whose
+Newton solve needs the compliances of step 1 and the contact laws at every iteration.)
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import require_choice, require_in_range, require_positive
 from .contact import (
+    FractalContactConstants,
     _below_elastic,
     _rough_state,
     _RoughState,
@@ -40,6 +44,9 @@ from .contact import (
     real_contact_area,
 )
 from .geometry import MeshGeometry, ToothGeometry, mesh_geometry
+from .params import ModelConfig
+
+Array = NDArray[np.float64]
 
 __all__ = [
     "ToothCompliance",
@@ -60,7 +67,8 @@ __all__ = [
 CONTACT_MODES = ("replace", "series", "hertz")
 COUPLING_MODES = ("off", "surrogate")
 
-# Sainsot, Velex & Duverger (2004), Table 2: X*(h_f, theta_f) = A/theta_f^2 + B h_f^2 + C h_f/theta_f + D/theta_f + E h_f + F
+# Sainsot, Velex & Duverger (2004), Table 2:
+# X*(h_f, theta_f) = A/theta_f^2 + B h_f^2 + C h_f/theta_f + D/theta_f + E h_f + F
 _SAINSOT = {
     "L": (-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045),
     "M": (60.111e-5, 28.100e-3, -83.431e-4, -9.9256e-3, 0.1624, 0.9086),
@@ -207,13 +215,14 @@ def structural_compliance(geometry: MeshGeometry, s: ArrayLike) -> StructuralCom
     valid = np.isfinite(s)
     s_eval = np.where(valid, s, geometry.s_pitch)
     beta1, beta2 = geometry.force_angles(s_eval)
-    kw = dict(youngs_modulus=geometry.youngs_modulus, poisson_ratio=geometry.poisson_ratio,
-              face_width=geometry.face_width)
-    p = tooth_compliance(geometry.pinion, beta1, **kw)
-    g = tooth_compliance(geometry.gear, beta2, **kw)
+    p = tooth_compliance(geometry.pinion, beta1, youngs_modulus=geometry.youngs_modulus,
+                         poisson_ratio=geometry.poisson_ratio, face_width=geometry.face_width)
+    g = tooth_compliance(geometry.gear, beta2, youngs_modulus=geometry.youngs_modulus,
+                         poisson_ratio=geometry.poisson_ratio, face_width=geometry.face_width)
 
     def mask(tc: ToothCompliance) -> ToothCompliance:
-        return ToothCompliance(*(np.where(valid, getattr(tc, n), np.nan) for n in ("bending", "shear", "axial", "foundation")))
+        return ToothCompliance(*(np.where(valid, getattr(tc, n), np.nan)
+                                 for n in ("bending", "shear", "axial", "foundation")))
 
     return StructuralCompliance(s, mask(p), mask(g))
 
@@ -413,7 +422,10 @@ def mesh_stiffness(
     return MeshStiffness(grid, k_mesh, pair_k, contact_k, pair_force, F_tot, spot, area)
 
 
-def _solve_rough(geometry, grid, consts, below, F_tot, kappa, coup, c_s, rho1, rho2, mode, k_h, rtol):
+def _solve_rough(geometry: MeshGeometry, grid: PhaseGrid, consts: FractalContactConstants,
+                 below: tuple[Array, Array], F_tot: Array, kappa: Array, coup: Array,
+                 c_s: Array, rho1: Array, rho2: Array, mode: str, k_h: float,
+                 rtol: float) -> tuple[Array, Array, Array]:
     """Pair loads with a load-dependent rough contact; returns (pair_force, contact_k, largest_spot)."""
     n_samples, n_phase = F_tot.size, len(grid)
     double = grid.pairs == 2
@@ -423,7 +435,7 @@ def _solve_rough(geometry, grid, consts, below, F_tot, kappa, coup, c_s, rho1, r
     smp, node = (a.ravel() for a in np.meshgrid(np.arange(n_samples), np.arange(n_phase), indexing="ij"))
     E_star = geometry.contact_modulus
 
-    def contact(st, sm, nd, j, F):
+    def contact(st: _RoughState, sm: NDArray[np.intp], nd: NDArray[np.intp], j: int, F: Array) -> Array:
         lam = curvature_coefficient(F, rho1[nd, j], rho2[nd, j], contact_modulus=E_star)
         return 1.0 / _contact_from_state(mode, st, kappa[sm], lam, k_h)[0]
 
@@ -459,7 +471,10 @@ def _solve_rough(geometry, grid, consts, below, F_tot, kappa, coup, c_s, rho1, r
     return pair_force, contact_k, spot
 
 
-def _newton_pair(c, below, F, kappa, coup, cs1, cs2, rho1, rho2, u1, u2, mode, k_h, E_star, rtol, max_iter=60):
+def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Array,
+                 kappa: Array, coup: Array, cs1: Array, cs2: Array,
+                 rho1: Array, rho2: Array, u1: Array, u2: Array, mode: str,
+                 k_h: float, E_star: float, rtol: float, max_iter: int = 60) -> tuple[Array, Array]:
     """Solve F1 + F2 = F and delta1 = delta2 for (u1, u2) = (ln a_L1, ln a_L2); flat arrays.
 
     delta_i = c_i F_i + b F_j with c_i the pair compliance (structural + contact at its own load) and b the
@@ -501,7 +516,8 @@ def _newton_pair(c, below, F, kappa, coup, cs1, cs2, rho1, rho2, u1, u2, mode, k
     raise RuntimeError("load-sharing Newton iteration did not converge")
 
 
-def tvms(config, inputs: Mapping[str, ArrayLike] | None = None, *, n_phase: int = 241) -> MeshStiffness:
+def tvms(config: ModelConfig, inputs: Mapping[str, ArrayLike] | None = None, *,
+         n_phase: int = 241) -> MeshStiffness:
     """TVMS of a model configuration for a batch of inputs (convenience wrapper of :func:`mesh_stiffness`).
 
     Parameters

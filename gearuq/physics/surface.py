@@ -54,13 +54,15 @@ def wm_term_count(n_points: int, gamma: float = 1.5) -> int:
     return int(math.floor(math.log(n_points / 2.0) / math.log(gamma))) + 1
 
 
-def wm_phases(seed: int | np.random.Generator | np.random.SeedSequence, n_samples: int, n_terms: int) -> NDArray[np.float64]:
+def wm_phases(seed: int | np.random.Generator | np.random.SeedSequence, n_samples: int,
+              n_terms: int) -> NDArray[np.float64]:
     """Random phases Phi_n ~ U[0, 2 pi), shape (n_samples, n_terms), from an explicit seed or generator."""
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     return rng.uniform(0.0, 2.0 * np.pi, size=(n_samples, n_terms))
 
 
-def _amplitude(D: NDArray[np.float64], G: NDArray[np.float64], length_scale: float, gamma: float) -> NDArray[np.float64]:
+def _amplitude(D: NDArray[np.float64], G: NDArray[np.float64], length_scale: float,
+               gamma: float) -> NDArray[np.float64]:
     # L_r (G/L_r)^(D-1) (ln gamma)^(1/2) = G^(D-1) L_r^(2-D) (ln gamma)^(1/2)
     return length_scale * (G / length_scale) ** (D - 1.0) * math.sqrt(math.log(gamma))
 
@@ -188,7 +190,8 @@ def _interp_extrap(x: NDArray[np.float64], xp: NDArray[np.float64], fp: NDArray[
     return y
 
 
-def fractal_parameters_from_ra(Ra_um: ArrayLike, *, extrapolate: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def fractal_parameters_from_ra(Ra_um: ArrayLike, *,
+                               extrapolate: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Fractal dimension D [-] and scale G [m] for roughness grade Ra [um] (Table 2 of [1]_).
 
     Exact at the four table rows (Ra 0.4, 0.8, 1.6, 3.2 um) and continuous between

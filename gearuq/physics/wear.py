@@ -35,6 +35,8 @@ from ._validation import require_in_range, require_positive
 from .geometry import MeshGeometry
 from .stiffness import MeshStiffness
 
+Array = NDArray[np.float64]
+
 __all__ = [
     "WEAR_REGRESSION",
     "hertz_half_width",
@@ -57,7 +59,8 @@ def hertz_half_width(load: ArrayLike, effective_radius: ArrayLike, *, face_width
     return np.sqrt(8.0 * np.maximum(F, 0.0) / face_width * R / (math.pi * plane_strain_modulus))
 
 
-def sliding_distances(geometry: MeshGeometry, s: ArrayLike, half_width: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def sliding_distances(geometry: MeshGeometry, s: ArrayLike,
+                      half_width: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Sliding distance of a pinion and of a gear flank point through the contact band at ``s`` [m].
 
     S_1 = 2 a_H |1 - v2/v1| (pinion), S_2 = 2 a_H |1 - v1/v2| (gear), v_j the rolling
@@ -174,7 +177,7 @@ def tooth_wear(
     R_e = geometry.effective_radius(pos)[None]
     E_p = geometry.plane_strain_modulus
 
-    def increment(F: NDArray[np.float64]):
+    def increment(F: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
         a_H = hertz_half_width(F, R_e, face_width=geometry.face_width, plane_strain_modulus=E_p)
         S1, S2 = sliding_distances(geometry, pos[None], a_H)
         k_w = wear_coefficient(F, R_e, R_rms[:, None, None], alpha_pv[:, None, None], plane_strain_modulus=E_p)
@@ -205,7 +208,8 @@ def tooth_wear(
     return WearResult(pos, pinion, gear, k_w, a_H, S1, S2, F_last)
 
 
-def _worn_sharing(F0, K, removed, double, F_total):
+def _worn_sharing(F0: Array, K: Array, removed: Array, double: NDArray[np.bool_],
+                  F_total: Array) -> Array:
     """Double-zone loads when pair i is set back by ``removed`` depth w_i: F_i = K_i (delta - w_i), both >= 0."""
     K1, K2 = K[..., 0], K[..., 1]
     w1, w2 = removed[..., 0], removed[..., 1]

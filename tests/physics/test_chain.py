@@ -121,8 +121,8 @@ def test_roughness_realisation_options():
     depths = [evaluate_chain(inp, preset("paper", roughness_realisation="study", surface_seed=s),
                              outputs=["wear_depth_max_pinion"])["wear_depth_max_pinion"][0] for s in range(20)]
     assert 0.03e-3 <= np.median(depths) <= 0.06e-3
-    per = evaluate_chain({"Ra": [3.2, 3.2], "surface_seed": [1, 2]}, preset("paper", roughness_realisation="per_sample"),
-                         outputs=["rms_roughness"])
+    per = evaluate_chain({"Ra": [3.2, 3.2], "surface_seed": [1, 2]},
+                         preset("paper", roughness_realisation="per_sample"), outputs=["rms_roughness"])
     assert per["rms_roughness"][0] != per["rms_roughness"][1]
     with pytest.raises(ValueError, match="per-sample 'surface_seed'"):
         evaluate_chain(inp, preset("paper", roughness_realisation="per_sample"), outputs=["rms_roughness"])
@@ -169,3 +169,15 @@ def test_output_coords_match_the_evaluated_coords():
     for name in r.outputs:
         for axis, dim in enumerate(r.dims(name)[1:], start=1):
             assert r[name].shape[axis] == expected[dim].size, (name, dim)
+
+
+def test_the_physics_package_exports_the_chain_and_every_stage():
+    import gearuq.physics as physics
+    from gearuq.physics import chain, dynamics, outputs, stiffness, wear
+
+    assert physics.evaluate_chain is chain.evaluate_chain and physics.OUTPUTS is outputs.OUTPUTS
+    for name in physics.__all__:
+        assert getattr(physics, name) is not None, name
+    for stage in (stiffness.mesh_stiffness, stiffness.tvms, wear.tooth_wear, wear.profile_error, dynamics.simulate,
+                  dynamics.dynamic_tables):
+        assert getattr(physics, stage.__name__) is stage

@@ -65,10 +65,10 @@ def test_load_balance_and_stiffness_match_an_independent_quadrature():
     for i in range(4):
         d, g, psi = D[i], G[i], c.psi[i]
 
-        def n(a):
-            return d / 2 * psi ** ((2 - d) / 2) * aL[i] ** (d / 2) * a ** (-(d + 2) / 2)
+        def n(a, d=d, psi=psi, a_L=aL[i]):
+            return d / 2 * psi ** ((2 - d) / 2) * a_L ** (d / 2) * a ** (-(d + 2) / 2)
 
-        def laws(a):
+        def laws(a, d=d, g=g):
             delta = g ** (d - 1) * lg**0.5 * a ** ((2 - d) / 2)
             R = a ** (d / 2) / (math.pi**2 * g ** (d - 1) * lg**0.5)
             dc = (math.pi * Kv * H / (2 * Es)) ** 2 * R
@@ -85,7 +85,7 @@ def test_load_balance_and_stiffness_match_an_independent_quadrature():
         cuts = [-200.0] + sorted(math.log(x) for x in (c.area_plastic[i], c.area_ep1[i], c.area_elastic[i]))
         cuts.append(math.log(aL[i]))
         F = K = 0.0
-        for lo, hi in zip(cuts[:-1], cuts[1:]):
+        for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
             F += quad(lambda u: laws(math.exp(u))[0] * n(math.exp(u)) * math.exp(u), lo, hi, epsrel=1e-12, limit=200)[0]
             K += quad(lambda u: laws(math.exp(u))[1] * n(math.exp(u)) * math.exp(u), lo, hi, epsrel=1e-12, limit=200)[0]
         assert F == pytest.approx(F0, rel=1e-9)

@@ -68,11 +68,12 @@ def test_both_kernels_fill_every_statistic_and_agree(contact_loss, monkeypatch):
 
 
 @pytest.mark.parametrize("module", ["_dynamics_kernel.py", "_dynamics_numpy.py", "_dynamics_scalar.py",
-                                    "dynamics.py"])
+                                    "_dynamics_events.py", "dynamics.py"])
 def test_no_array_of_the_integrators_is_addressed_by_a_bare_number(module):
     """st[15], z[0], tab[i, q, 3] or par[[1, 6]] would silently follow a reordering of a layout."""
     named_arrays = {"st", "stats", "z", "z0", "zs", "za", "zb", "zt", "zr", "zi", "zbuf", "ztrial", "tab", "par",
-                    "pr", "out", "scratch", "row", "uniform", "k1", "k2", "k3", "k4", "f1", "f2", "f3", "f4", "ks", "dz", "z_new"}
+                    "pr", "out", "scratch", "row", "uniform", "k1", "k2", "k3", "k4", "f1", "f2", "f3", "f4", "ks",
+                    "dz", "z_new"}
     tree = ast.parse((PHYSICS / module).read_text())
     checked = []
     for node in ast.walk(tree):

@@ -19,7 +19,7 @@ DATA = json.loads((pathlib.Path(__file__).resolve().parents[1] / "data" / "refer
 
 def test_reference_covers_the_required_samples():
     grid = next(c for c in DATA if c["name"] == "paper_grid")
-    pairs = set(zip(grid["inputs"]["Ra"], grid["inputs"]["meshing_count"]))
+    pairs = set(zip(grid["inputs"]["Ra"], grid["inputs"]["meshing_count"], strict=True))
     assert (3.2, 1.5e8) in pairs
     assert sum(len(c["inputs"]["meshing_count"]) for c in DATA) >= 16
     separating = next(c for c in DATA if c["name"] == "contact_loss_separating")["outputs"]

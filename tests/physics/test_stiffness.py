@@ -124,7 +124,8 @@ def test_load_sharing_conserves_force_and_equalises_deflection():
     defl = m.pair_force / m.pair_stiffness
     assert_allclose(defl[:, double, 0], defl[:, double, 1], rtol=1e-10)
     # single zone: one pair, all the load
-    assert_allclose(m.pair_force[:, ~double, 0], np.broadcast_to(m.total_force[:, None], (4, (~double).sum())), rtol=1e-15)
+    assert_allclose(m.pair_force[:, ~double, 0], np.broadcast_to(m.total_force[:, None], (4, (~double).sum())),
+                    rtol=1e-15)
 
 
 def test_tvms_decreases_with_roughness_paper_preset():

@@ -53,7 +53,7 @@ def test_profile_starts_at_zero_and_phases_are_seeded():
 def test_numeric_rms_over_20_draws_matches_closed_form():
     D, G = fractal_parameters_from_ra(np.asarray(TABLE2_RA_UM))
     phases = wm_phases(2023, 20, 19)
-    for d, g in zip(D, G):
+    for d, g in zip(D, G, strict=True):
         numeric = rms_roughness(wm_profile(X, d, g, phases)).mean()
         assert numeric == pytest.approx(float(wm_rms_closed_form(d, g)), rel=0.10)
 
