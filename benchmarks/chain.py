@@ -3,10 +3,15 @@
 Run: python benchmarks/chain.py [--samples 1024] [--workers 2] [--naive 3]
 
 Prints, on this machine, with the compiled caches warm (the cold first call is
-timed separately):
+timed separately), for the main study's model (preset 'paper' with contact loss,
+studies/sobol.toml) and samples over its ranges:
 - evaluations per second of each stage (stiffness tables, wear, dynamics, VMD,
   features) on one core, and of the whole chain on one core and on ``--workers``
   worker processes;
+- the cost of resolving the switches of the contact-loss force law: the dynamics
+  stage on the same samples with contact loss and with the linear mesh (which has
+  no switches), and at the earlier defaults (80 steps, 60 transient meshes), in
+  the same run, with the switches and refined sub-steps per sample;
 - the accuracy settings in use (steps per mesh, transient and record lengths);
 - the naive way on a few samples (scipy solve_ivp RK45 per sample, rtol 1e-6,
   plus vmdpy's VMD) and the speed ratio;
@@ -27,7 +32,7 @@ import time
 import numpy as np
 
 from gearuq.physics.chain import evaluate_chain
-from gearuq.physics.params import preset
+from gearuq.physics.params import ModelConfig, preset
 
 TARGETS = {"dynamics_eps": 1000.0, "vmd_ms_per_signal": 2.0, "chain_eps": 300.0, "memory_gib": 2.0}
 OUTPUTS = ["vibration_max", "vibration_rms", "imf1_max", "wear_depth_max", "tvms_mean", "contact_loss_fraction"]
@@ -44,14 +49,17 @@ def sobol_like_inputs(n: int, seed: int = 3) -> dict[str, np.ndarray]:
     }
 
 
+MAIN_STUDY = preset("paper", contact_loss=True)
+
+
 def _chunk(args: tuple[dict[str, np.ndarray], list[str]]) -> int:
     inputs, outputs = args
-    evaluate_chain(inputs, outputs=outputs)
+    evaluate_chain(inputs, MAIN_STUDY, outputs=outputs)
     return len(next(iter(inputs.values())))
 
 
 def _warm(_: int) -> int:
-    evaluate_chain(sobol_like_inputs(4), outputs=OUTPUTS)
+    evaluate_chain(sobol_like_inputs(4), MAIN_STUDY, outputs=OUTPUTS)
     return os.getpid()
 
 
@@ -96,12 +104,41 @@ def peak_memory_gib(n: int) -> float:
     code = (
         f"import resource, numpy as np, sys; sys.path.insert(0, {root!r});"
         "from benchmarks.chain import sobol_like_inputs, OUTPUTS;"
-        "from gearuq.physics.chain import evaluate_chain;"
-        f"evaluate_chain(sobol_like_inputs({n}), outputs=OUTPUTS);"
+        "from gearuq.physics.chain import evaluate_chain; from gearuq.physics.params import preset;"
+        f"evaluate_chain(sobol_like_inputs({n}), preset('paper', contact_loss=True), outputs=OUTPUTS);"
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     return int(out.strip().splitlines()[-1]) / 2**20  # ru_maxrss is in KiB on Linux
+
+
+def dynamics_rate(inputs: dict[str, np.ndarray], config: ModelConfig, repeats: int) -> tuple[float, float, float]:
+    """Dynamics stage evaluations per second on one core (median of ``repeats``), switches of the force law
+    per sample in the record, and the share of sub-steps in which a sample switches (both from the kernel's
+    statistics)."""
+    import gearuq.physics.chain as chain
+
+    seen: dict[str, np.ndarray] = {}
+    simulate = chain.simulate
+
+    def spy(*a: object, **k: object) -> object:
+        response = simulate(*a, **k)  # type: ignore[arg-type]
+        seen["switches"] = response.stats["contact_switches"]
+        return response
+
+    rates = []
+    chain.simulate = spy  # type: ignore[assignment]
+    try:
+        for _ in range(repeats):
+            t: dict[str, float] = {}
+            evaluate_chain(inputs, config, outputs=["vibration_max"], timings=t)
+            rates.append(len(inputs["D"]) / t["dynamics"])
+    finally:
+        chain.simulate = simulate
+    s = config.settings
+    record_substeps = 120 * s.record_hunting_periods * (s.steps_per_mesh + 2)
+    switches = float(np.mean(seen["switches"]))
+    return statistics.median(rates), switches, switches / record_substeps
 
 
 def main() -> None:
@@ -112,13 +149,14 @@ def main() -> None:
     ap.add_argument("--naive", type=int, default=3, help="samples for the naive way (about 2 s each)")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
-    cfg = preset("paper")
+    cfg = MAIN_STUDY
     s = cfg.settings
-    print(f"accuracy settings: {s.steps_per_mesh} RK4 steps per mesh (split at the jumps), "
+    print(f"model: preset 'paper' with contact loss (the main study); accuracy settings: {s.steps_per_mesh} RK4 "
+          f"steps per mesh (split at the jumps, and per sample at every switch of the force law), "
           f"{s.transient_meshes} transient meshes, {120 * s.record_hunting_periods} recorded meshes")
 
     t0 = time.perf_counter()
-    evaluate_chain(sobol_like_inputs(4), outputs=OUTPUTS)
+    evaluate_chain(sobol_like_inputs(4), cfg, outputs=OUTPUTS)
     print(f"cold first call (numba compile or cache load): {time.perf_counter() - t0:.2f} s")
 
     inputs = sobol_like_inputs(args.samples)
@@ -127,7 +165,7 @@ def main() -> None:
     for _ in range(args.repeats):
         t: dict[str, float] = {}
         t0 = time.perf_counter()
-        evaluate_chain(inputs, outputs=OUTPUTS, timings=t)
+        evaluate_chain(inputs, cfg, outputs=OUTPUTS, timings=t)
         t["total"] = time.perf_counter() - t0
         runs.append(t)
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
@@ -135,6 +173,23 @@ def main() -> None:
     print(f"  {'stage':<12}{'ms/sample':>10}{'evals/s':>10}")
     for stage in ("stiffness", "wear", "dynamics", "vmd", "features", "total"):
         print(f"  {stage:<12}{1e3 * med[stage] / n:>10.3f}{n / med[stage]:>10.0f}")
+
+    sub = {k: v[:256] for k, v in inputs.items()}
+    configs = [("contact loss, switches resolved (default)", cfg),
+            ("linear mesh, no switches", cfg.replace(contact_loss=False)),
+            ("contact loss at the earlier defaults (80 steps, 60 transient)",
+             cfg.replace(steps_per_mesh=80, transient_meshes=60)),
+            ("linear mesh at the earlier defaults", cfg.replace(contact_loss=False, steps_per_mesh=80,
+                                                                 transient_meshes=60))]
+    print(f"\ndynamics stage, one core, the same {len(sub['D'])} samples, median of {args.repeats}:")
+    rates = {}
+    for label, config in configs:
+        rate, switches, share = dynamics_rate(sub, config, args.repeats)
+        rates[label] = rate
+        print(f"  {label:<64}{rate:>7.0f} evals/s   {switches:7.1f} switches per sample "
+              f"({100 * share:.2f} % of the sub-steps)")
+    print(f"  cost of the switch handling at the defaults: {rates[configs[1][0]] / rates[configs[0][0]]:.2f}x the time "
+          f"of the linear mesh on the same samples")
 
     par = parallel_throughput(inputs, args.workers, args.chunk)
     per_core_dyn = n / med["dynamics"]

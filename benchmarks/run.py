@@ -148,9 +148,9 @@ def main() -> None:
     ap.add_argument("--stage-samples", type=int, default=256, help="samples per stage timing (the study's chunk size)")
     args = ap.parse_args()
 
-    from gearuq.physics.params import preset
     from gearuq.physics.dynamics import integration_grid
     from gearuq.physics.geometry import mesh_geometry
+    from gearuq.physics.params import preset
 
     cores = os.cpu_count() or 1
     print(f"machine: {cores} cores, Python {sys.version.split()[0]}, numpy {np.__version__}")

@@ -2,7 +2,7 @@
 
 :func:`refine_substep` integrates a sub-step of the common step grid piece by piece: a trial RK4 step
 with the law of the current piece (:mod:`._dynamics_scalar`), the first sign change of the switching
-function g_A or g_D on the step's cubic Hermite interpolant (scanned, then bisected), then Newton's
+function g_A or g_D on the step's cubic Hermite interpolant (scanned, then Illinois' regula falsi), then Newton's
 method on the RK4 flow itself, so that the switching instant is found to rounding; the state is
 advanced to it, the law switched, and the rest of the sub-step integrated the same way. Each piece
 keeps the step's end time, so the common grid (and the record) is the same for every sample.
@@ -73,8 +73,10 @@ __all__ = ["refine_substep", "WORK_ROWS"]
 #: Points per (remaining) step at which the switching functions are evaluated on the interpolant. A
 #: contact or a flight shorter than 1/8 of a step (2 us at the defaults) between two of them is not seen.
 N_SCAN = 8
-#: Bisections of the interpolant's bracket before Newton's method takes over on the RK4 flow.
-N_BISECT = 30
+#: Iterations on the interpolant's bracket at most, and its tolerance (the interpolant is itself only
+#: about 1e-5 of the step away from the RK4 flow, where Newton's method takes over).
+INTERPOLANT_ITERATIONS = 12
+INTERPOLANT_TOLERANCE = 1e-7
 #: Newton iterations on the flow at most, and the update (in fractions of a sub-step) below which the last one
 #: is applied to the state to first order instead of by another RK4 piece.
 NEWTON_ITERATIONS = 8
@@ -140,13 +142,27 @@ def _long_period(par: NDArray[np.float64], basis: tuple[float, float, float, flo
     return el1 + el2, eld, -(w1 * w1 * el1 + w2 * w2 * el2)
 
 
+# The state, its stage derivatives and the pieces' end states are rows of one work array (WORK_ROWS,
+# N_STATE): rows of it, not views of it, are passed around, because a view is a new array for numba, with
+# a reference count to raise and lower on every call (that made a sub-step's refinement 5 times slower).
+_K1 = 0
+_K2 = 1
+_K3 = 2
+_K4 = 3
+_STAGE = 4  # the RK4 stage state, and scratch for one derivative
+_START = 5  # the state at the start of the current piece
+_TRIAL = 6  # the trial end state of the current piece (end of the sub-step)
+_ROOT = 7  # the state at the switch being located
+
+
 @jitable
-def _derivative(z: NDArray[np.float64], out: NDArray[np.float64], inp: tuple[float, ...],
-                el: tuple[float, float, float], mode: int, par: NDArray[np.float64]) -> tuple[float, ...]:
-    """State derivative into ``out``; returns (d, dd, ddd, db, ddb, dddb, F, Fd, k, kd, c, cd) at that state."""
+def _derivative(w: NDArray[np.float64], z: int, out: int, inp: tuple[float, ...], el: tuple[float, float, float],
+                mode: int, par: NDArray[np.float64]) -> tuple[float, ...]:
+    """State derivative of row ``z`` of ``w`` into row ``out``; returns (d, dd, ddd, db, ddb, dddb, F, Fd, k, kd,
+    c, cd) at that state."""
     k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = inp
-    d = z[P] + z[Y1] - z[Y2] - (e + el[0])
-    dd = z[VP] + z[VY1] - z[VY2] - (ed + el[1])
+    d = w[z, P] + w[z, Y1] - w[z, Y2] - (e + el[0])
+    dd = w[z, VP] + w[z, VY1] - w[z, VY2] - (ed + el[1])
     bl = par[BACKLASH]
     db = d + (bl + ew)
     ddb = dd + ewd
@@ -155,61 +171,61 @@ def _derivative(z: NDArray[np.float64], out: NDArray[np.float64], inp: tuple[flo
     kb = par[SUPPORT_STIFFNESS]
     cb1 = par[SUPPORT_DAMPING_PINION]
     cb2 = par[SUPPORT_DAMPING_GEAR]
-    out[Y1] = z[VY1]
-    out[Y2] = z[VY2]
-    out[P] = z[VP]
-    out[X1] = z[VX1]
-    out[X2] = z[VX2]
-    out[VY1] = (-cb1 * z[VY1] - kb * z[Y1] - F) * par[INVERSE_MASS_PINION]
-    out[VY2] = (-cb2 * z[VY2] - kb * z[Y2] + F) * par[INVERSE_MASS_GEAR]
-    out[VP] = (par[STATIC_FORCE] - F) * par[INVERSE_EQUIVALENT_MASS]
-    out[VX1] = (-cb1 * z[VX1] - kb * z[X1] - Ff) * par[INVERSE_MASS_PINION]
-    out[VX2] = (-cb2 * z[VX2] - kb * z[X2] + Ff) * par[INVERSE_MASS_GEAR]
-    ddd = out[VP] + out[VY1] - out[VY2] - (edd + el[2])
+    ay1 = (-cb1 * w[z, VY1] - kb * w[z, Y1] - F) * par[INVERSE_MASS_PINION]
+    ay2 = (-cb2 * w[z, VY2] - kb * w[z, Y2] + F) * par[INVERSE_MASS_GEAR]
+    ap = (par[STATIC_FORCE] - F) * par[INVERSE_EQUIVALENT_MASS]
+    ax1 = (-cb1 * w[z, VX1] - kb * w[z, X1] - Ff) * par[INVERSE_MASS_PINION]
+    ax2 = (-cb2 * w[z, VX2] - kb * w[z, X2] + Ff) * par[INVERSE_MASS_GEAR]
+    w[out, Y1] = w[z, VY1]
+    w[out, Y2] = w[z, VY2]
+    w[out, P] = w[z, VP]
+    w[out, X1] = w[z, VX1]
+    w[out, X2] = w[z, VX2]
+    w[out, VY1] = ay1
+    w[out, VY2] = ay2
+    w[out, VP] = ap
+    w[out, VX1] = ax1
+    w[out, VX2] = ax2
+    ddd = ap + ay1 - ay2 - (edd + el[2])
     dddb = ddd + ewdd
     Fd = force_rate(mode, k, kd, c, cd, d, dd, ddd, db, ddb, dddb)
     return d, dd, ddd, db, ddb, dddb, F, Fd, k, kd, c, cd
 
 
 @jitable
-def _values(z: NDArray[np.float64], scratch: NDArray[np.float64], s: float, mode: int, tab: NDArray[np.float64],
-            i: int, q0: int, du: float, basis: tuple[float, float, float, float],
-            par: NDArray[np.float64]) -> tuple[float, ...]:
-    """(d, dd, ddd, db, ddb, dddb, F, Fd, k, kd, c, cd) at state ``z``, fraction ``s`` of the sub-step, law ``mode``."""
-    return _derivative(z, scratch, _inputs_at(tab, i, q0, s), _long_period(par, basis, du, s), mode, par)
+def _values(w: NDArray[np.float64], z: int, s: float, mode: int, tab: NDArray[np.float64], i: int, q0: int, du: float,
+            basis: tuple[float, float, float, float], par: NDArray[np.float64]) -> tuple[float, ...]:
+    """(d, dd, ddd, db, ddb, dddb, F, Fd, k, kd, c, cd) at state row ``z``, fraction ``s`` of the sub-step, law
+    ``mode``."""
+    return _derivative(w, z, _STAGE, _inputs_at(tab, i, q0, s), _long_period(par, basis, du, s), mode, par)
 
 
 @jitable
-def _rk4_piece(z: NDArray[np.float64], out: NDArray[np.float64], work: NDArray[np.float64], sa: float, sb: float,
-               mode: int, tab: NDArray[np.float64], i: int, q0: int, h: float, du: float,
-               basis: tuple[float, float, float, float], par: NDArray[np.float64]) -> tuple[float, ...]:
-    """One RK4 step with the law ``mode`` from the fraction ``sa`` to ``sb`` of the sub-step (duration ``h``)
-    into ``out``; ``work`` holds 5 rows of scratch. Returns :func:`_values` at the end."""
+def _rk4_piece(w: NDArray[np.float64], z: int, out: int, sa: float, sb: float, mode: int, tab: NDArray[np.float64],
+               i: int, q0: int, h: float, du: float, basis: tuple[float, float, float, float],
+               par: NDArray[np.float64]) -> tuple[float, ...]:
+    """One RK4 step with the law ``mode`` from the fraction ``sa`` to ``sb`` of the sub-step (duration ``h``), from
+    state row ``z`` of ``w`` into row ``out``. Returns :func:`_values` at the end."""
     hp = (sb - sa) * h
     sm = 0.5 * (sa + sb)
     inp_b = _inputs_at(tab, i, q0, sb)
     inp_m = _inputs_at(tab, i, q0, sm)
     el_b = _long_period(par, basis, du, sb)
     el_m = _long_period(par, basis, du, sm)
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    zs = work[4]
-    _derivative(z, k1, _inputs_at(tab, i, q0, sa), _long_period(par, basis, du, sa), mode, par)
+    _derivative(w, z, _K1, _inputs_at(tab, i, q0, sa), _long_period(par, basis, du, sa), mode, par)
     for m in range(N_STATE):
-        zs[m] = z[m] + 0.5 * hp * k1[m]
-    _derivative(zs, k2, inp_m, el_m, mode, par)
+        w[_STAGE, m] = w[z, m] + 0.5 * hp * w[_K1, m]
+    _derivative(w, _STAGE, _K2, inp_m, el_m, mode, par)
     for m in range(N_STATE):
-        zs[m] = z[m] + 0.5 * hp * k2[m]
-    _derivative(zs, k3, inp_m, el_m, mode, par)
+        w[_STAGE, m] = w[z, m] + 0.5 * hp * w[_K2, m]
+    _derivative(w, _STAGE, _K3, inp_m, el_m, mode, par)
     for m in range(N_STATE):
-        zs[m] = z[m] + hp * k3[m]
-    _derivative(zs, k4, inp_b, el_b, mode, par)
+        w[_STAGE, m] = w[z, m] + hp * w[_K3, m]
+    _derivative(w, _STAGE, _K4, inp_b, el_b, mode, par)
     h6 = hp / 6.0
     for m in range(N_STATE):
-        out[m] = z[m] + h6 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
-    return _derivative(out, zs, inp_b, el_b, mode, par)
+        w[out, m] = w[z, m] + h6 * (w[_K1, m] + 2.0 * w[_K2, m] + 2.0 * w[_K3, m] + w[_K4, m])
+    return _derivative(w, out, _STAGE, inp_b, el_b, mode, par)
 
 
 @jitable
@@ -267,12 +283,42 @@ def _interpolated(sigma: float, va: tuple[float, ...], vb: tuple[float, ...], H:
 
 
 @jitable
-def _accumulate(st: NDArray[np.float64], h: float, mode: int, za: NDArray[np.float64], va: tuple[float, ...],
-                zb: NDArray[np.float64], vb: tuple[float, ...]) -> None:
+def _interpolant_root(which: int, lo: float, hi: float, va: tuple[float, ...], vb: tuple[float, ...],
+                      H: float) -> float:
+    """The zero of g_A (``which`` = drive) or g_D on the interpolant in [lo, hi], where it changes sign
+    (Illinois' modification of the regula falsi, to INTERPOLANT_TOLERANCE); ``lo`` if it has no sign change
+    there (the state left the piece at its very start, by rounding)."""
+    g_lo = _interpolated(lo, va, vb, H)[0 if which == _SWITCH_DRIVE else 1]
+    g_hi = _interpolated(hi, va, vb, H)[0 if which == _SWITCH_DRIVE else 1]
+    if (g_lo > 0.0) == (g_hi > 0.0):
+        return lo
+    side = 0
+    for _ in range(INTERPOLANT_ITERATIONS):
+        x = hi - g_hi * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
+        g = _interpolated(x, va, vb, H)[0 if which == _SWITCH_DRIVE else 1]
+        if (g > 0.0) == (g_hi > 0.0):
+            hi, g_hi = x, g
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
+        else:
+            lo, g_lo = x, g
+            if side == -1:
+                g_hi *= 0.5
+            side = -1
+        if hi - lo < INTERPOLANT_TOLERANCE or g == 0.0:
+            break
+    return hi if abs(g_hi) < abs(g_lo) else lo
+
+
+@jitable
+def _accumulate(st: NDArray[np.float64], h: float, mode: int, w: NDArray[np.float64], za: int, va: tuple[float, ...],
+                zb: int, vb: tuple[float, ...]) -> None:
     d_a, dd_a, _, _, _, _, F_a, Fd_a, _, _, _, _ = va
     d_b, dd_b, _, _, _, _, F_b, Fd_b, _, _, _, _ = vb
-    accumulate_piece(st, h, mode, d_a, dd_a, F_a, Fd_a, za[Y1], za[VY1], za[X1], za[VX1], za[P], za[VP],
-                     d_b, dd_b, F_b, Fd_b, zb[Y1], zb[VY1], zb[X1], zb[VX1], zb[P], zb[VP])
+    accumulate_piece(st, h, mode, d_a, dd_a, F_a, Fd_a, w[za, Y1], w[za, VY1], w[za, X1], w[za, VX1], w[za, P],
+                     w[za, VP], d_b, dd_b, F_b, Fd_b, w[zb, Y1], w[zb, VY1], w[zb, X1], w[zb, VX1], w[zb, P],
+                     w[zb, VP])
 
 
 @jitable
@@ -289,17 +335,14 @@ def refine_substep(z: NDArray[np.float64], z_trial: NDArray[np.float64], mode: i
     ``keep``, the pieces are added to the statistics ``st``. ``work`` is scratch of shape
     (WORK_ROWS, N_STATE). Returns the law at the end.
     """
-    za = work[5]
-    zt = work[6]
-    zr = work[7]
-    scratch = work[4]
+    w = work
     for m in range(N_STATE):
-        za[m] = z[m]
-        zt[m] = z_trial[m]
+        w[_START, m] = z[m]
+        w[_TRIAL, m] = z_trial[m]
     sa = 0.0
     pieces = 0
-    va = _values(za, scratch, sa, mode, tab, i, q0, du, basis, par)
-    vb = _values(zt, scratch, 1.0, mode, tab, i, q0, du, basis, par)
+    va = _values(w, _START, sa, mode, tab, i, q0, du, basis, par)
+    vb = _values(w, _TRIAL, 1.0, mode, tab, i, q0, du, basis, par)
     while True:
         H = (1.0 - sa) * h
         which = _NO_SWITCH
@@ -316,20 +359,14 @@ def refine_substep(z: NDArray[np.float64], z_trial: NDArray[np.float64], mode: i
                     break
         if which == _NO_SWITCH:
             if keep:
-                _accumulate(st, H, mode, za, va, zt, vb)
+                _accumulate(st, H, mode, w, _START, va, _TRIAL, vb)
             for m in range(N_STATE):
-                z[m] = zt[m]
+                z[m] = w[_TRIAL, m]
             return mode
-        # bracket the first switch on the interpolant, then Newton's method on the RK4 flow
-        for _ in range(N_BISECT):
-            mid = 0.5 * (lo + hi)
-            g_drive, g_back = _interpolated(mid, va, vb, H)
-            if _leaves(mode, g_drive, g_back) == which:
-                hi = mid
-            else:
-                lo = mid
-        s = sa + hi * (1.0 - sa)
-        vr = _rk4_piece(za, zr, work, sa, s, mode, tab, i, q0, h, du, basis, par)
+        # the first switch on the interpolant (Illinois' regula falsi in the scan's bracket), then Newton's
+        # method on the RK4 flow
+        s = sa + _interpolant_root(which, lo, hi, va, vb, H) * (1.0 - sa)
+        vr = _rk4_piece(w, _START, _ROOT, sa, s, mode, tab, i, q0, h, du, basis, par)
         for _ in range(NEWTON_ITERATIONS):
             g, g_rate = _switching(which, vr)
             if g_rate == 0.0:
@@ -339,11 +376,12 @@ def refine_substep(z: NDArray[np.float64], z_trial: NDArray[np.float64], mode: i
                 # the last update applied to the state to first order, z(s + step) = z(s) + step h z'(s): it
                 # leaves the instant within about 0.5 step^2 (< 1e-12 of the sub-step, 2e-17 s at the defaults)
                 if sa < s + step <= 1.0:
-                    _derivative(zr, scratch, _inputs_at(tab, i, q0, s), _long_period(par, basis, du, s), mode, par)
+                    _derivative(w, _ROOT, _STAGE, _inputs_at(tab, i, q0, s), _long_period(par, basis, du, s), mode,
+                                par)
                     for m in range(N_STATE):
-                        zr[m] += step * h * scratch[m]
+                        w[_ROOT, m] += step * h * w[_STAGE, m]
                     s += step
-                    vr = _values(zr, scratch, s, mode, tab, i, q0, du, basis, par)
+                    vr = _values(w, _ROOT, s, mode, tab, i, q0, du, basis, par)
                 break
             s_new = s + step
             if s_new <= sa:
@@ -353,23 +391,23 @@ def refine_substep(z: NDArray[np.float64], z_trial: NDArray[np.float64], mode: i
             if s_new == s:
                 break
             s = s_new
-            vr = _rk4_piece(za, zr, work, sa, s, mode, tab, i, q0, h, du, basis, par)
+            vr = _rk4_piece(w, _START, _ROOT, sa, s, mode, tab, i, q0, h, du, basis, par)
         if keep:
-            _accumulate(st, (s - sa) * h, mode, za, va, zr, vr)
+            _accumulate(st, (s - sa) * h, mode, w, _START, va, _ROOT, vr)
             st[CONTACT_SWITCHES] += 1.0
         if mode == FREE:
             mode = DRIVE if which == _SWITCH_DRIVE else BACK
         else:
             mode = FREE
         for m in range(N_STATE):
-            za[m] = zr[m]
+            w[_START, m] = w[_ROOT, m]
         sa = s
         pieces += 1
-        va = _values(za, scratch, sa, mode, tab, i, q0, du, basis, par)
+        va = _values(w, _START, sa, mode, tab, i, q0, du, basis, par)
         if sa >= 1.0:
             if keep:  # the new law's values at the end of the sub-step (a switch exactly there)
-                _accumulate(st, 0.0, mode, za, va, za, va)
+                _accumulate(st, 0.0, mode, w, _START, va, _START, va)
             for m in range(N_STATE):
-                z[m] = za[m]
+                z[m] = w[_START, m]
             return mode
-        vb = _rk4_piece(za, zt, work, sa, 1.0, mode, tab, i, q0, h, du, basis, par)
+        vb = _rk4_piece(w, _START, _TRIAL, sa, 1.0, mode, tab, i, q0, h, du, basis, par)

@@ -7,18 +7,23 @@ contact-loss force law are the shared scalar functions of :mod:`._dynamics_scala
 :mod:`._dynamics_events`, compiled here.
 
 The common step of a sub-step is integrated in registers with the force law of the current piece.
-With contact loss it is checked at its stages and end (and, in free flight, on the cubic
-interpolant of the deflection for a grazing contact between them); only a sub-step that leaves its
-piece is handed to :func:`refine_substep`, which redoes it piece by piece. The step grid is the
-same for every sample.
+With contact loss it is checked at its end and on the cubic interpolant of the deflection between
+its ends (a contact or a flight shorter than the step); only a sub-step that leaves its piece is
+handed to :func:`refine_substep`, which redoes it piece by piece. The step grid is the same for
+every sample. (Checking the RK4 stages too found no switch more on 200 main-study samples and made
+the kernel 2 times slower.)
 """
 
 from __future__ import annotations
+
+import os
+import pathlib
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _dynamics_events, _dynamics_layout, _dynamics_scalar
 from ._dynamics_events import WORK_ROWS, refine_substep
 from ._dynamics_layout import (
     BACK,
@@ -89,6 +94,23 @@ from ._dynamics_layout import (
     P,
 )
 from ._dynamics_scalar import force, force_rate, hermite_extrema, mode_of, negative_fraction
+
+
+def _invalidate_stale_cache() -> None:
+    """numba's on-disk cache of the kernel is keyed on this file's modification time only, but the compiled
+    kernel also contains the functions of the modules it calls: if one of them is newer, make this file as
+    new (where it can be written), so that numba compiles the kernel again instead of loading a stale one."""
+    here = pathlib.Path(__file__)
+    try:
+        newest = max(pathlib.Path(str(m.__file__)).stat().st_mtime for m in (_dynamics_events, _dynamics_layout,
+                                                                            _dynamics_scalar))
+        if newest > here.stat().st_mtime:
+            os.utime(here, (newest, newest))
+    except OSError:  # a read-only installation: its files do not change under it
+        pass
+
+
+_invalidate_stale_cache()
 
 Array = NDArray[np.float64]
 
@@ -195,15 +217,12 @@ def simulate_kernel(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arr
                     if contact_loss:
                         db = d + (bl + tab[i, q, WEAR_ERROR])
                         ddb = dd + tab[i, q, WEAR_ERROR_RATE]
-                        if stage == 0:
-                            if jump[j]:  # the tables jump here (tooth pairs in contact change): which piece now?
-                                new = mode_of(d, dd, db, ddb, k, c)
-                                if new != mode:
-                                    mode = new
-                                    if keep:
-                                        st[CONTACT_SWITCHES] += 1.0
-                        elif mode_of(d, dd, db, ddb, k, c) != mode:
-                            leaves = True
+                        if stage == 0 and jump[j]:  # the tables jump here (pairs in contact change): which piece?
+                            new = mode_of(d, dd, db, ddb, k, c)
+                            if new != mode:
+                                mode = new
+                                if keep:
+                                    st[CONTACT_SWITCHES] += 1.0
                     F = force(mode, k, c, d, dd, db, ddb)
                     Ff = mu * tab[i, q, FRICTION_SHARE] * F
                     ay1 = (-cb1 * svy1 - kb * sy1 - F) * im1
@@ -270,9 +289,14 @@ def simulate_kernel(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arr
                     if contact_loss:
                         db_b = d_b + (bl + tab[i, q, WEAR_ERROR])
                         ddb_b = dd_b + tab[i, q, WEAR_ERROR_RATE]
+                        # left the piece by the end, or in between on the step's cubic interpolant (a contact
+                        # or a flight shorter than the step)?
                         if mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode:
                             leaves = True
-                        elif mode == FREE:  # a grazing contact between two free ends?
+                        elif mode == DRIVE:
+                            lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+                            leaves = lo < 0.0
+                        elif mode == FREE:
                             lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
                             if hi > 0.0 and d_a <= 0.0 and d_b <= 0.0:
                                 leaves = True

@@ -263,8 +263,6 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
                     el, eld, eldd = long_period(q, r1, r2)
                 zs = z + f * ks
                 d, dd, db, ddb = deflections(zs, row, el, eld)
-                if contact_loss:
-                    leaves |= _mode_of(d, dd, db, ddb, row[:, STIFFNESS], row[:, DAMPING]) != mode
                 ks = derivative(zs, row, _force(mode, row[:, STIFFNESS], row[:, DAMPING], d, dd, db, ddb))
                 stages.append(ks)
             f2, f3, f4 = stages
@@ -276,12 +274,13 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
             d_b, dd_b, db_b, ddb_b = deflections(z_new, row, el, eld)
             if contact_loss:
                 leaves |= _mode_of(d_b, dd_b, db_b, ddb_b, row[:, STIFFNESS], row[:, DAMPING]) != mode
+                # in between, on the cubic interpolant: a flight or a contact shorter than the step
                 free = mode == FREE
-                if free.any():  # a grazing contact between two free ends?
-                    _, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-                    leaves |= free & (hi > 0.0) & (d_a <= 0.0) & (d_b <= 0.0)
-                    lo, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
-                    leaves |= free & (lo < 0.0) & (db_a >= 0.0) & (db_b >= 0.0)
+                lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+                leaves |= (mode == DRIVE) & (lo < 0.0)
+                leaves |= free & (hi > 0.0) & (d_a <= 0.0) & (d_b <= 0.0)
+                lo, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
+                leaves |= free & (lo < 0.0) & (db_a >= 0.0) & (db_b >= 0.0)
                 for i in np.nonzero(leaves)[0]:
                     zi = np.ascontiguousarray(z[:, i])
                     basis = (sin1[r1, q0], cos1[r1, q0], sin2[r2, q0], cos2[r2, q0])
