@@ -112,33 +112,41 @@ def peak_memory_gib(n: int) -> float:
     return int(out.strip().splitlines()[-1]) / 2**20  # ru_maxrss is in KiB on Linux
 
 
-def dynamics_rate(inputs: dict[str, np.ndarray], config: ModelConfig, repeats: int) -> tuple[float, float, float]:
-    """Dynamics stage evaluations per second on one core (median of ``repeats``), switches of the force law
-    per sample in the record, and the share of sub-steps in which a sample switches (both from the kernel's
-    statistics)."""
+def dynamics_rates(inputs: dict[str, np.ndarray], configs: list[ModelConfig],
+                   repeats: int) -> list[tuple[float, float, float]]:
+    """For each configuration: dynamics-stage evaluations per second on one core (median of ``repeats``, the
+    configurations interleaved so that a change of load on a shared machine touches them alike), the switches
+    of the force law per sample in the record, and the share of sub-steps in which a sample switches (from the
+    kernel's statistics)."""
     import gearuq.physics.chain as chain
 
-    seen: dict[str, np.ndarray] = {}
+    seen: dict[int, np.ndarray] = {}
     simulate = chain.simulate
+    rates: dict[int, list[float]] = {m: [] for m in range(len(configs))}
+    current = [0]
 
     def spy(*a: object, **k: object) -> object:
         response = simulate(*a, **k)  # type: ignore[arg-type]
-        seen["switches"] = response.stats["contact_switches"]
+        seen[current[0]] = response.stats["contact_switches"]
         return response
 
-    rates = []
     chain.simulate = spy  # type: ignore[assignment]
     try:
         for _ in range(repeats):
-            t: dict[str, float] = {}
-            evaluate_chain(inputs, config, outputs=["vibration_max"], timings=t)
-            rates.append(len(inputs["D"]) / t["dynamics"])
+            for m, config in enumerate(configs):
+                current[0] = m
+                t: dict[str, float] = {}
+                evaluate_chain(inputs, config, outputs=["vibration_max"], timings=t)
+                rates[m].append(len(inputs["D"]) / t["dynamics"])
     finally:
         chain.simulate = simulate
-    s = config.settings
-    record_substeps = 120 * s.record_hunting_periods * (s.steps_per_mesh + 2)
-    switches = float(np.mean(seen["switches"]))
-    return statistics.median(rates), switches, switches / record_substeps
+    out = []
+    for m, config in enumerate(configs):
+        s = config.settings
+        record_substeps = 120 * s.record_hunting_periods * (s.steps_per_mesh + 2)
+        switches = float(np.mean(seen[m]))
+        out.append((statistics.median(rates[m]), switches, switches / record_substeps))
+    return out
 
 
 def main() -> None:
@@ -181,15 +189,15 @@ def main() -> None:
              cfg.replace(steps_per_mesh=80, transient_meshes=60)),
             ("linear mesh at the earlier defaults", cfg.replace(contact_loss=False, steps_per_mesh=80,
                                                                  transient_meshes=60))]
-    print(f"\ndynamics stage, one core, the same {len(sub['D'])} samples, median of {args.repeats}:")
-    rates = {}
-    for label, config in configs:
-        rate, switches, share = dynamics_rate(sub, config, args.repeats)
-        rates[label] = rate
+    repeats = 2 * args.repeats + 1
+    print(f"\ndynamics stage, one core, the same {len(sub['D'])} samples, median of {repeats} (interleaved):")
+    results = dynamics_rates(sub, [c for _, c in configs], repeats)
+    for (label, _), (rate, switches, share) in zip(configs, results, strict=True):
         print(f"  {label:<64}{rate:>7.0f} evals/s   {switches:7.1f} switches per sample "
               f"({100 * share:.2f} % of the sub-steps)")
-    print(f"  cost of the switch handling at the defaults: {rates[configs[1][0]] / rates[configs[0][0]]:.2f}x the time "
-          f"of the linear mesh on the same samples")
+    for default, earlier in ((0, 1), (2, 3)):
+        print(f"  cost of the switch handling ({configs[default][0].split(' ', 2)[-1] if default else 'defaults'}): "
+              f"{results[earlier][0] / results[default][0]:.2f}x the time of the linear mesh on the same samples")
 
     par = parallel_throughput(inputs, args.workers, args.chunk)
     per_core_dyn = n / med["dynamics"]

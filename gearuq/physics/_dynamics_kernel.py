@@ -17,7 +17,6 @@ the kernel 2 times slower.)
 from __future__ import annotations
 
 import os
-import pathlib
 
 import numba
 import numpy as np
@@ -100,12 +99,10 @@ def _invalidate_stale_cache() -> None:
     """numba's on-disk cache of the kernel is keyed on this file's modification time only, but the compiled
     kernel also contains the functions of the modules it calls: if one of them is newer, make this file as
     new (where it can be written), so that numba compiles the kernel again instead of loading a stale one."""
-    here = pathlib.Path(__file__)
     try:
-        newest = max(pathlib.Path(str(m.__file__)).stat().st_mtime for m in (_dynamics_events, _dynamics_layout,
-                                                                            _dynamics_scalar))
-        if newest > here.stat().st_mtime:
-            os.utime(here, (newest, newest))
+        newest = max(os.stat(str(m.__file__)).st_mtime for m in (_dynamics_events, _dynamics_layout, _dynamics_scalar))
+        if newest > os.stat(__file__).st_mtime:
+            os.utime(__file__, (newest, newest))
     except OSError:  # a read-only installation: its files do not change under it
         pass
 
