@@ -92,21 +92,33 @@ def test_a_longer_transient_changes_no_output_of_separating_samples_by_more_than
 @pytest.mark.slow
 @pytest.mark.parametrize("inputs", [{"Ra": [3.2], "meshing_count": [1.5e8]}, HEAVY, BACK_FLANK],
                          ids=["Ra3.2_N1.5e8", "heavy_main_study_sample", "back_flank_20um"])
-def test_chain_at_its_defaults_against_solve_ivp_dop853_with_events(inputs):
+def test_chain_at_its_defaults_against_solve_ivp_dop853_with_events(inputs, monkeypatch):
     """The literal 12-state model by DOP853 (rtol 1e-10), its force law switched at terminal events located on
     its dense output: max and RMS within 0.1 %, the same number of switches."""
+    import gearuq.physics.chain as chain
+
+    switches = []
+    simulate = chain.simulate
+
+    def spy(*args, **kwargs):
+        response = simulate(*args, **kwargs)
+        switches.append(response.stats["contact_switches"][0])
+        return response
+
+    monkeypatch.setattr(chain, "simulate", spy)
     outs = ["vibration_max", "vibration_rms", "contact_loss_fraction", "back_flank_contact_fraction",
             "mesh_force_max", "mesh_force_min"]
     ours = evaluate_chain(inputs, MAIN, outputs=outs)
     ref = reference_response(MAIN, inputs)
     assert ref.switches > 500  # these samples separate every mesh period
+    assert switches == [ref.switches]  # every switch of the reference, and no other
     assert ours["vibration_max"][0] == pytest.approx(ref.max_abs, rel=1e-3)
     assert ours["vibration_rms"][0] == pytest.approx(ref.rms, rel=1e-3)
     assert ours["mesh_force_max"][0] == pytest.approx(ref.force_max, rel=1e-3)
     assert ours["contact_loss_fraction"][0] == pytest.approx(ref.negative_fraction, abs=1e-3)
     assert ours["back_flank_contact_fraction"][0] == pytest.approx(ref.back_contact_fraction, abs=1e-3)
     if ref.back_contact_fraction > 0.0:
-        # back-flank contact with the clearance backlash + e_w: about -1265 N at Ra 3.2, N = 1.5e8, 20 um
+        # back-flank contact with the clearance backlash + e_w: about -1245 N at Ra 3.2, N = 1.5e8, 20 um
         assert ours["mesh_force_min"][0] == pytest.approx(ref.force_min, rel=1e-2)
         assert -1400.0 < ours["mesh_force_min"][0] < -1100.0
     else:
