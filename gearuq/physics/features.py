@@ -33,6 +33,8 @@ __all__ = [
     "amplitude_spectrum",
     "harmonic_amplitudes",
     "vmd_signal",
+    "record_spectrum",
+    "resample_periodic",
     "imf_decomposition",
     "vmd_features",
     "path_average",
@@ -158,6 +160,27 @@ def vmd_signal(coefficients: NDArray[np.complex128], n_samples: int) -> Array:
     Y = np.zeros((coefficients.shape[0], n_samples // 2 + 1), dtype=complex)
     Y[:, :kept] = coefficients[:, :kept] * n_samples
     return np.fft.irfft(Y, n=n_samples, axis=-1)
+
+
+def record_spectrum(x: NDArray[np.floating], sample_rate: float) -> tuple[Array, Array]:
+    """One-sided amplitude spectrum of x - mean over a periodic record sampled at ``sample_rate`` [Hz].
+
+    Returns (frequency (n_f,) [Hz], amplitude (..., n_f) in the unit of x): a sine of amplitude A shows
+    as A at its bin (:func:`amplitude_spectrum` of the record's Fourier coefficients). Used for stored
+    records (the report's spectra of VMD modes); the chain's own spectrum is :func:`deflection_fourier`.
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    n = x.shape[-1]
+    c = np.fft.rfft(x - x.mean(axis=-1, keepdims=True), axis=-1) / n
+    return np.fft.rfftfreq(n, 1.0 / sample_rate).astype(np.float64), amplitude_spectrum(c)
+
+
+def resample_periodic(x: NDArray[np.floating], n_samples: int) -> Array:
+    """A periodic record resampled to ``n_samples`` points by the ideal low-pass of :func:`vmd_signal`."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    if n_samples >= x.shape[-1]:
+        raise ValueError(f"n_samples must be below the record length {x.shape[-1]}; got {n_samples}")
+    return vmd_signal(np.fft.rfft(x, axis=-1) / x.shape[-1], n_samples)
 
 
 def _mesh_lines(multiples: list[float], mesh_frequency: float, sample_rate: float) -> Array:

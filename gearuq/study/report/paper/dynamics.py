@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ....physics.features import amplitude_spectrum, resample_periodic
+from ....physics.features import record_spectrum, resample_periodic
 from ....physics.params import ModelConfig
 from ..figures.style import COLORS, FigureSet, new_figure
 from ..labels import UnitScale
@@ -222,7 +222,8 @@ def fig20(g: Grid, figs: FigureSet, config: ModelConfig) -> PaperFigure | None:
         ax.set_ylabel(f"{name} [µm]", fontsize=7.5)
         ax.set_xlabel("time t [s]")
         ax = axes[r, 1]
-        f, a = amplitude_spectrum(y, 1.0 / float(tt[1] - tt[0]))
+        f, a = record_spectrum(y, 1.0 / float(tt[1] - tt[0]))
+        a = a[0]
         m = f <= fmax
         ax.plot(f[m], a[m] * 1e6, color=c, lw=0.7)
         ax.set_xlim(0.0, fmax)
@@ -257,7 +258,7 @@ def fig20(g: Grid, figs: FigureSet, config: ModelConfig) -> PaperFigure | None:
 
 def _reconstruction_error(d: NDArray[np.float64], modes: NDArray[np.float64]) -> float:
     """||sum of modes - signal|| / ||signal||, with δ low-passed and resampled to the VMD rate by FFT."""
-    sig = resample_periodic(d, modes.shape[1])
+    sig = resample_periodic(d, modes.shape[1])[0]
     return float(np.linalg.norm(modes.sum(axis=0) - sig) / np.linalg.norm(sig))
 
 
