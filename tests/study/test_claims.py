@@ -16,7 +16,7 @@ def test_the_claims_need_no_matplotlib_and_no_archive():
             "r = c.wear_depth_ra32(0.0428e-3, 1e8, 1e8); "
             "print(r.verdict, 'matplotlib' in sys.modules, 'xarray' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT).stdout
-    assert out.split() == ["reproduced", "False", "False"]
+    assert out.split() == ["by", "construction", "False", "False"]
 
 
 def test_every_threshold_is_named_with_a_source():
@@ -33,12 +33,15 @@ def test_a_claim_refuses_an_unknown_verdict():
 
 def test_fig7_depths_against_the_papers_numbers():
     lo, hi = c.FIG7_RA32_DEPTH_LOW.value, c.FIG7_RA32_DEPTH_HIGH.value
-    assert c.wear_depth_ra32(0.0428e-3, 1e8, 1e8).verdict == "reproduced"
-    assert c.wear_depth_ra32(0.0428e-3, 1e8, 1e8).ours == "0.0428 mm (pinion root, N = 1×10⁸)"
+    # issue 11: the magnitude is matched by the calibrated constants, so it is 'by construction', and says which
+    calibrated = c.wear_depth_ra32(0.0428e-3, 1e8, 1e8, "pinion torque T1 = 50 N·m, α_pv = 2.2e-08 1/Pa")
+    assert calibrated.verdict == "by construction"
+    assert calibrated.ours == "0.0428 mm (pinion root, N = 1×10⁸)"
+    assert "matched by calibration" in calibrated.note and "T1 = 50 N·m, α_pv = 2.2e-08 1/Pa" in calibrated.note
     assert c.wear_depth_ra32(lo * 0.99, 1e8, 1e8).verdict == "not reproduced"
     assert c.wear_depth_ra32(hi * 1.01, 1e8, 1e8).verdict == "not reproduced"
     assert c.wear_depth_ra32(None, 1e8, 1e8).verdict == "not in this archive"
-    assert "The archive has no N = 1e8; N = 0.5×10⁸ is used." == c.wear_depth_ra32(3e-5, 0.5e8, 1e8).note
+    assert c.wear_depth_ra32(3e-5, 0.5e8, 1e8).note.endswith("The archive has no N = 1e8; N = 0.5×10⁸ is used.")
     bound = c.FIG7_RA16_DEPTH.value
     assert c.wear_depth_ra16(bound * 0.99, 1e8, 1e8).verdict == "reproduced"
     assert c.wear_depth_ra16(bound * 1.01, 1e8, 1e8).verdict == "not reproduced"
@@ -85,8 +88,13 @@ def test_fig19_dominant_line_and_sidebands():
     side = {"−f1": 5.55e-10, "+f1": 1.78e-10, "−f2": 1.34e-10, "+f2": 5.9e-11}
     peaks = dict.fromkeys(c.PAPER_PEAKS_HZ, 1e-12)
     dominant, sidebands, papers = c.spectrum("Ra 0.4, N = 0.5×10⁸", fm, f1, f2, df, 800.0, line, side, peaks)
-    assert dominant.verdict == "reproduced" and sidebands.verdict == "reproduced"
-    assert papers.verdict == "not reproduced" and "1.6e-04 of the f_m line" in sidebands.note
+    # issue 11: sidebands at ~2e-4 of the f_m line are negligible in this model: 'not reproduced', with the reason
+    assert dominant.verdict == "reproduced" and sidebands.verdict == "not reproduced"
+    assert "1.6e-04 of the f_m line, negligible in this model" in sidebands.ours
+    assert "every tooth wears alike" in sidebands.note and "quasi-statically" in sidebands.note
+    assert papers.verdict == "not reproduced"
+    visible = {k: v * 1.01 * c.FIG19_SIDEBAND_NEGLIGIBLE.value / 1.56e-4 for k, v in side.items()}
+    assert c.spectrum("s", fm, f1, f2, df, 800.0, line, visible, peaks)[1].verdict == "reproduced"
     assert c.spectrum("s", fm, f1, f2, df, 1600.0, line, side, peaks)[0].verdict == "reproduced"  # a harmonic
     assert c.spectrum("s", fm, f1, f2, df, 441.0, line, side, peaks)[0].verdict == "not reproduced"
     silent = dict.fromkeys(side, 0.0)
@@ -96,13 +104,30 @@ def test_fig19_dominant_line_and_sidebands():
 def test_fig20_and_fig21():
     modes = c.vmd_modes("Ra 0.4, N = 0.5×10⁸", [0.0, 800.3, 3207.0, 4779.1], 0.13, "study output", 6.154e-6,
                         6.154e-6, 7.169e-6, 13.62e-6, 0.031, shown_instead=False)
-    assert [m.verdict for m in modes] == ["reproduced", "partly reproduced", "not reproduced"]
+    # issue 11: four modes is a setting ('by construction'); without the demeaned reading IMF1 is only the mean
+    assert [m.verdict for m in modes] == ["by construction", "partly reproduced", "not reproduced"]
     three = c.vmd_modes("Ra 0.8, N = 0", [0.0, 800.0, 3200.0], 0.2, "x", 1.0, 1.0, 1.0, 1.0, 0.1, shown_instead=True)
     assert three[0].verdict == "partly reproduced" and "Ra 0.8, N = 0 is shown" in three[0].note
-    wide_ra = c.imf1_roughness_against_wear({0.0: [1.0, 1.3]}, {0.4: [1.0, 1.1]})
-    assert wide_ra.verdict == "reproduced"
-    assert c.imf1_roughness_against_wear({0.0: [1.0, 1.1]}, {0.4: [1.0, 1.3]}).verdict == "partly reproduced"
-    assert c.imf1_roughness_against_wear({0.0: [1.0]}, {0.4: [1.0, 1.3]}) is None
+    follows = c.vmd_modes("s", [0.0, 800.0, 1600.0, 3200.0], 0.1, "x", 1.0, 1.0, 1.0, 1.0, 0.03, False,
+                          demeaned=(c.FIG20_RESEMBLES.value + 0.01, 0.5, 800.0))
+    assert follows[1].verdict == "reproduced" and "imf1_ac_max" in follows[1].ours and "demeaned" in follows[1].note
+    flat = c.vmd_modes("s", [0.0, 800.0, 1600.0, 3200.0], 0.1, "x", 1.0, 1.0, 1.0, 1.0, 0.03, False,
+                       demeaned=(c.FIG20_RESEMBLES.value - 0.01, 0.5, 800.0))
+    assert flat[1].verdict == "partly reproduced"
+
+    def variant(main: bool, ra: list[float], n: list[float]) -> c.IMF1Spreads:
+        return c.IMF1Spreads("x", main, {0.0: ra}, {0.4: n})
+
+    wide_ra, wide_n = ([1.0, 1.3], [1.0, 1.1]), ([1.0, 1.1], [1.0, 1.3])
+    # 'reproduced' only where it holds under the main study's settings (contact loss on)
+    assert c.imf1_roughness_against_wear([variant(True, *wide_ra)]).verdict == "reproduced"
+    linear_only = c.imf1_roughness_against_wear([variant(False, *wide_ra), variant(True, *wide_n)])
+    assert linear_only.verdict == "not reproduced"
+    assert "holds" in linear_only.ours and "fails" in linear_only.ours and "contact law" in linear_only.note
+    assert c.imf1_roughness_against_wear([variant(True, *wide_ra), variant(True, *wide_n)]).verdict == \
+        "partly reproduced"
+    assert c.imf1_roughness_against_wear([variant(False, *wide_ra)]).verdict == "partly reproduced"
+    assert c.imf1_roughness_against_wear([variant(True, [1.0], [1.0, 1.3])]) is None
 
 
 def test_response_stiffness_and_wear_trends():

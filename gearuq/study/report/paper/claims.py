@@ -16,19 +16,23 @@ from dataclasses import dataclass, field
 from ..labels import format_value
 
 __all__ = [
-    "VERDICTS", "Threshold", "Claim", "n_text", "um", "mm", "length", "pct",
+    "VERDICTS", "MAIN_STUDY_CONTACT_LOSS", "Threshold", "Claim", "n_text", "um", "mm", "length", "pct",
     "FIG7_RA32_DEPTH_LOW", "FIG7_RA32_DEPTH_HIGH", "FIG7_RA16_DEPTH", "FIG7_FAR_BELOW", "FIG7_MULTIPLE",
     "FIG5_POSITION_VARIATION", "FIG12_OBVIOUS_DROP", "FIG12_CONVERGED", "FIG18_MONOTONE_RTOL", "FIG18_LITTLE",
-    "FIG18_SIGNIFICANT", "FIG19_SIDEBAND_PRESENT", "FIG20_MODES", "PAPER_PEAKS_HZ", "PAPER_GRID_HZ",
+    "FIG18_SIGNIFICANT", "FIG19_SIDEBAND_NEGLIGIBLE", "FIG20_MODES", "FIG20_RESEMBLES", "PAPER_PEAKS_HZ",
+    "PAPER_GRID_HZ",
     "wm_roughness", "wear_coefficient_trends", "wear_depth_ra32", "wear_depth_ra16", "wear_depth_ratios",
     "wear_against_meshing_count", "contact_stiffness", "tvms_against_roughness", "tvms_against_wear",
     "profile_error", "vibration_response", "vibration_indices", "vibration_contrast_at_ra16", "spectrum",
-    "vmd_modes", "imf1_roughness_against_wear",
+    "vmd_modes", "IMF1Spreads", "imf1_roughness_against_wear",
 ]
 
 #: Verdicts, from best to worst (the report colours them).
 VERDICTS = ("reproduced", "by construction", "partly reproduced", "illustration", "paper contradicts itself",
             "not reproduced", "not in this archive")
+#: The main study's contact law (studies/sobol.toml: [model] contact_loss = true): claims about what our users'
+#: answer shows are judged under it.
+MAIN_STUDY_CONTACT_LOSS = True
 #: The peaks of the paper's Fig 19 [Hz], and the frequency grid they sit on [Hz].
 PAPER_PEAKS_HZ = (120.6, 200.7, 441.0, 1083.0, 1484.0)
 PAPER_GRID_HZ = 6.685
@@ -86,9 +90,12 @@ FIG18_LITTLE = Threshold("fig18_little", 0.1, "1", "Conclusion 2, 'little differ
                          "under 10 % (our reading)")
 FIG18_SIGNIFICANT = Threshold("fig18_significant", 0.3, "1", "Conclusion 2, 'significant differences' after Ra1.6, "
                               "read as a change above 30 % (our reading)")
-FIG19_SIDEBAND_PRESENT = Threshold("fig19_sideband_present", 0.0, "1", "a sideband counts as present at any "
-                                   "amplitude above zero relative to the f_m line (our choice)")
+FIG19_SIDEBAND_NEGLIGIBLE = Threshold("fig19_sideband_negligible", 1e-3, "1", "a sideband below 1e-3 of the f_m "
+                                      "line cannot be seen on the paper's linear amplitude axes: negligible (our "
+                                      "reading)")
 FIG20_MODES = Threshold("fig20_modes", 4, "1", "paper Fig 20: four modes IMF1-IMF4")
+FIG20_RESEMBLES = Threshold("fig20_resembles", 0.7, "1", "paper Fig 20 text, IMF1 'similar to the original signal "
+                            "curve', read as a correlation above 0.7 with δ − mean (our reading)")
 
 
 # -- number formats ------------------------------------------------------------------------------------------------
@@ -191,15 +198,23 @@ def _n_note(n_used: float, n_target: float) -> str:
             else f"The archive has no N = 1e8; N = {n_text(n_used)} is used.")
 
 
-def wear_depth_ra32(depth: float | None, n_used: float, n_target: float) -> Claim:
-    """Fig 7: the deepest pinion wear of Ra 3.2 [m] at the meshing count ``n_used`` (None: no such sample)."""
+def wear_depth_ra32(depth: float | None, n_used: float, n_target: float, calibration: str = "") -> Claim:
+    """Fig 7: the deepest pinion wear of Ra 3.2 [m] at the meshing count ``n_used`` (None: no such sample).
+
+    ``calibration`` names the constants chosen so that Eq 6 gives the paper's magnitude (with their values):
+    within the paper's range the magnitude is matched by construction, not predicted.
+    """
     lo, hi = FIG7_RA32_DEPTH_LOW, FIG7_RA32_DEPTH_HIGH
     if depth is None:
         return Claim("Fig 7", "Max wear depth of Ra3.2 is close to 0.04 mm.", "not in this archive",
                      "not in this archive", _n_note(n_used, n_target))
+    note = ("The magnitude is matched by calibration, not predicted: the constants the paper does not give "
+            f"({calibration or 'the pinion torque, the pressure-viscosity coefficient and the W-M sample length'}) "
+            "were chosen so that Eq 6 gives it ([C], physics spec §0 and §5); k_w ∝ G_w^-7.377, so 10 % more "
+            "α_pv halves the wear. " + _n_note(n_used, n_target))
     return Claim("Fig 7", "Max wear depth of Ra3.2 is close to 0.04 mm.",
                  f"{mm(depth)} (pinion root, N = {n_text(n_used)})",
-                 "reproduced" if lo.value <= depth <= hi.value else "not reproduced", _n_note(n_used, n_target),
+                 "by construction" if lo.value <= depth <= hi.value else "not reproduced", note,
                  value=depth, thresholds=(lo, hi))
 
 
@@ -397,16 +412,19 @@ def spectrum(sample: str, fm: float, f1: float, f2: float, df: float, top_freque
               "reproduced" if on_harmonic else "not reproduced",
               "The paper does not state its mesh frequency; f_m = z1 n1 / 60 with n1 = 2000 rpm (spec §8).",
               value=top_frequency),
-        Claim("Fig 19", "(Expected from the model's long-period errors, physics spec §7.) Sidebands at the shaft "
-                        "frequencies around the mesh harmonics.",
+        Claim("Fig 19", "Sidebands at the shaft frequencies around the mesh harmonics (the paper's Fig 19 shows "
+                        "sideband lines; physics spec §7 expects them from the long-period errors).",
               f"around f_m: {fm - f1:.1f} / {fm + f1:.1f} Hz (∓f1 = {f1:.1f} Hz) amplitudes {length(sidebands['−f1'])} "
               f"/ {length(sidebands['+f1'])}; {fm - f2:.1f} / {fm + f2:.1f} Hz (∓f2 = {f2:.1f} Hz) "
-              f"{length(sidebands['−f2'])} / {length(sidebands['+f2'])}.",
-              "reproduced" if strongest > FIG19_SIDEBAND_PRESENT.value else "not reproduced",
-              f"Present but weak (the largest is {strongest:.1e} of the f_m line): the long-period errors e_l at f1 "
-              f"and f2, far below the system's modes, are followed almost quasi-statically by the free rigid-body "
-              f"rotation of the pair, so they hardly change δ.",
-              value=strongest, thresholds=(FIG19_SIDEBAND_PRESENT,)),
+              f"{length(sidebands['−f2'])} / {length(sidebands['+f2'])}: the largest is {strongest:.1e} of the f_m "
+              f"line" + (", negligible in this model." if strongest < FIG19_SIDEBAND_NEGLIGIBLE.value else "."),
+              "not reproduced" if strongest < FIG19_SIDEBAND_NEGLIGIBLE.value else "reproduced",
+              "Negligible in this model, for two reasons: every tooth wears alike, so the wear error e_w is exactly "
+              "periodic at f_m and adds nothing at the shaft orders; and the long-period errors e_l at f1 and f2 "
+              "lie far below the first coupled mode (about 770 Hz), so the pair follows them quasi-statically (its "
+              "free rigid-body rotation takes them up) and δ hardly changes. Tooth-to-tooth differences (a worn or "
+              "faulty tooth, pitch errors) would be needed to make the sidebands of the paper's figure.",
+              value=strongest, thresholds=(FIG19_SIDEBAND_NEGLIGIBLE,)),
         Claim("Fig 19", "Only 120.6 Hz and 200.7 Hz are obvious in the original signal; sideband frequencies at "
                         "441, 1083 and 1484 Hz.",
               f"amplitude at those frequencies relative to the {fm:g} Hz line: {rel}.",
@@ -420,26 +438,38 @@ def spectrum(sample: str, fm: float, f1: float, f2: float, df: float, top_freque
 
 def vmd_modes(sample: str, centre_frequencies: Sequence[float], reconstruction_error: float, origin: str,
               mean_imf1: float, mean_signal: float, max_imf1: float, max_signal: float, std_ratio: float,
-              shown_instead: bool) -> list[Claim]:
+              shown_instead: bool, demeaned: tuple[float, float, float] | None = None) -> list[Claim]:
     """Fig 20: of one sample's VMD: the modes' centre frequencies [Hz], ||Σ IMF − δ|| / ||δ|| (and where it
     comes from), the means and maxima of IMF1 and δ [m], std(IMF1) / std(δ); ``shown_instead``: the sample is
-    not the paper's Ra 0.4, N = 0.5×10⁸."""
+    not the paper's Ra 0.4, N = 0.5×10⁸; ``demeaned``: of IMF1 of δ − mean (the ``imf1_ac`` reading), its
+    correlation with δ − mean, max|IMF1| / max|δ − mean| and its centre frequency [Hz] (None: not computed)."""
     cf = list(centre_frequencies)
     K = len(cf)
+    resembles = demeaned is not None and demeaned[0] > FIG20_RESEMBLES.value and demeaned[1] < 1.0
+    as_is = (f"IMF1 of δ as it is (imf1_max) is the mode held at 0 Hz and carries the mean: mean IMF1 "
+             f"{um(mean_imf1)} vs mean δ {um(mean_signal)}, max|IMF1| {um(max_imf1)} vs max|δ| {um(max_signal)}, "
+             f"std of IMF1 / std of δ = {std_ratio:.3f}")
+    ac = ("" if demeaned is None else
+          f"; IMF1 of δ − mean (imf1_ac_max), its lowest oscillatory mode at {demeaned[2]:.0f} Hz: correlation "
+          f"{demeaned[0]:.2f} with δ − mean, max|IMF1| / max|δ − mean| = {demeaned[1]:.2f}")
     claims = [
         Claim("Fig 20", "The response is decomposed into four modes IMF1-IMF4.",
               f"{K} modes, centre frequencies " + ", ".join(f"{v:.1f}" for v in cf) + " Hz (ascending).",
-              "reproduced" if K == FIG20_MODES.value else "partly reproduced",
-              f"Reconstruction error ||Σ IMF − δ|| / ||δ|| = {reconstruction_error:.2f} ({origin}): "
-              f"K = 4 modes cannot hold the many harmonics of f_m (physics spec §9.10).",
+              "by construction" if K == FIG20_MODES.value else "partly reproduced",
+              f"The number of modes is a setting (vmd_modes = {K}), not a finding. Reconstruction error "
+              f"||Σ IMF − δ|| / ||δ|| = {reconstruction_error:.2f} ({origin}): K = 4 modes cannot hold the many "
+              f"harmonics of f_m (physics spec §9.10).",
               value=K, thresholds=(FIG20_MODES,)),
-        Claim("Fig 20", "IMF1 resembles the original signal, with a lower amplitude.",
-              f"IMF1 is the lowest mode and, since δ is not demeaned, carries its mean: mean IMF1 "
-              f"{um(mean_imf1)} vs mean δ {um(mean_signal)}; max|IMF1| {um(max_imf1)} vs max|δ| {um(max_signal)}; "
-              f"std of IMF1 / std of δ = {std_ratio:.3f}.",
-              "partly reproduced",
-              "Lower amplitude, yes; but our IMF1 is nearly flat (the mean plus a slow drift), it does not follow "
-              "the shape of δ, whose variation sits at the mesh harmonics (IMF2-IMF4).", value=std_ratio),
+        Claim("Fig 20", "IMF1 resembles the original signal, with a lower amplitude.", as_is + ac + ".",
+              "reproduced" if resembles else "partly reproduced",
+              "Reproduced by the demeaned reading imf1_ac only, which is the one that follows the paper's Fig 20 "
+              "text (docs/model-reference.md); the as-is reading imf1_max (the one the paper's Fig 21 and our main "
+              "study use) is nearly flat: the mean plus a slow drift, with the variation of δ at the mesh "
+              "harmonics in IMF2-IMF4." if resembles else
+              "Lower amplitude, yes; but IMF1 of δ as it is is nearly flat (the mean plus a slow drift), it does "
+              "not follow the shape of δ, whose variation sits at the mesh harmonics (IMF2-IMF4).",
+              value=demeaned[0] if demeaned is not None else std_ratio,
+              thresholds=(FIG20_RESEMBLES,) if demeaned is not None else ()),
         Claim("Fig 20", "The spectra of IMF2-IMF4 resemble the sideband frequencies (441, 1083, 1484 Hz).",
               "our IMF2-IMF4 centre frequencies: " + ", ".join(f"{v:.0f} Hz" for v in cf[1:]) + ".",
               "not reproduced",
@@ -451,20 +481,49 @@ def vmd_modes(sample: str, centre_frequencies: Sequence[float], reconstruction_e
     return claims
 
 
-def imf1_roughness_against_wear(across_ra: Mapping[float, Sequence[float]],
-                                across_n: Mapping[float, Sequence[float]]) -> Claim | None:
-    """Fig 21: max |IMF1| [m] across the grades at each meshing count N (``across_ra[N]``) and across the
-    meshing counts at each grade (``across_n[Ra]``); None without two of each."""
-    sra = {n: _spread(x) for n, x in across_ra.items() if len(x) >= 2}
-    sn = {r: _spread(x) for r, x in across_n.items() if len(x) >= 2}
-    if not (sra and sn):
+@dataclass(frozen=True)
+class IMF1Spreads:
+    """max |IMF1| [m] of one IMF1 reading under one contact law, across the grades at each meshing count N
+    (``across_ra[N]``) and across the meshing counts at each grade (``across_n[Ra]``).
+
+    ``main_settings``: the contact law is the main study's (studies/sobol.toml: ``contact_loss = true``), so
+    this variant decides whether the claim holds for the answer our users get.
+    """
+
+    label: str
+    main_settings: bool
+    across_ra: Mapping[float, Sequence[float]]
+    across_n: Mapping[float, Sequence[float]]
+
+
+def imf1_roughness_against_wear(variants: Sequence[IMF1Spreads]) -> Claim | None:
+    """Fig 21: does the spread of max |IMF1| across the grades exceed its spread across the meshing counts?
+
+    Judged for each variant (IMF1 reading × contact law); the verdict is 'reproduced' only where it holds under
+    the main study's own settings. None without a variant of two grades and two counts."""
+    rows = []
+    for v in variants:
+        sra = {n: _spread(x) for n, x in v.across_ra.items() if len(x) >= 2}
+        sn = {r: _spread(x) for r, x in v.across_n.items() if len(x) >= 2}
+        if sra and sn:
+            rows.append((v, min(sra.values()), max(sn.values()), max(sn, key=lambda r: sn[r])))
+    if not rows:
         return None
-    lo_ra, hi_n = min(sra.values()), max(sn.values())
+    parts = [f"{v.label}: smallest spread (max − min)/min across Ra at fixed N {lo:.1%}, largest across N at "
+             f"fixed Ra {hi:.1%} (Ra{r:g}): {'holds' if lo > hi else 'fails'}" for v, lo, hi, r in rows]
+    main = [lo > hi for v, lo, hi, _ in rows if v.main_settings]
+    if main and all(main):
+        verdict = "reproduced"
+    elif any(main) or (not main and any(lo > hi for _, lo, hi, _ in rows)):
+        verdict = "partly reproduced"
+    else:
+        verdict = "not reproduced"
+    note = ("It depends on the contact law and on the IMF1 reading. On the paper's linear mesh the as-is reading "
+            "(IMF1 carries the mean) spreads more across Ra than across N, but only because it tracks the mean "
+            "deflection; with contact loss on, as the main study runs, the worn Ra3.2 samples separate, the mean "
+            "collapses and the spread across N at Ra3.2 exceeds the spread across Ra in either reading.")
+    if not main:
+        note += " (The main study's contact law was not evaluated for this archive.)"
+    worst = min(lo - hi for v, lo, hi, _ in rows if v.main_settings) if main else rows[0][1] - rows[0][2]
     return Claim("Fig 21", "The roughness-induced change in IMF1 is larger than the wear-induced change.",
-                 "relative spread (max − min)/min across Ra at fixed N: "
-                 + ", ".join(f"N = {n_text(n)} {s:.1%}" for n, s in sra.items())
-                 + "; across N at fixed Ra: " + ", ".join(f"Ra{r:g} {s:.1%}" for r, s in sn.items()) + ".",
-                 "reproduced" if lo_ra > hi_n else "partly reproduced",
-                 f"Smallest spread across Ra {lo_ra:.1%} vs largest across N {hi_n:.1%}: a thin margin "
-                 f"(physics spec §9.10). The Ra3.2 samples with wear are invalid (mesh in tension) and "
-                 f"carry the largest spread across N.", value=lo_ra - hi_n)
+                 "; ".join(parts) + ".", verdict, note, value=worst)

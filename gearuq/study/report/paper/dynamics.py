@@ -63,7 +63,9 @@ def time_figure(g: Grid, figs: FigureSet, config: ModelConfig, key: str, ras: tu
         axes[0, col].set_title(f"Ra {ra:g}: max and min of δ per mesh cycle", fontsize=8.5)
         axes[1, col].set_title(f"Ra {ra:g}: first 8 mesh cycles", fontsize=8.5)
         axes[1, col].legend(loc="upper center", bbox_to_anchor=(0.5, -0.24), ncol=2, fontsize=7)
-        maxima[float(ra)] = [(float(n), float(np.max(np.abs(d[i])))) for n, i in idx]
+        # the archive's continuous-time statistic (Hermite maxima between the record's samples), when stored
+        maxima[float(ra)] = [(float(n), float(g["vibration_max"][i]) if g.has("vibration_max")
+                              else float(np.max(np.abs(d[i])))) for n, i in idx]
         if len(idx) >= 2:
             bad += [g.label(i) for _, i in idx if not g.ok(i)]
     claim = claims_of.vibration_response(key, maxima, bad)
@@ -249,11 +251,26 @@ def fig20(g: Grid, figs: FigureSet, config: ModelConfig) -> PaperFigure | None:
         recon, origin = float(g["vmd_reconstruction_error"][i]), "study output vmd_reconstruction_error"
     else:  # archives of studies that did not store it
         recon, origin = _reconstruction_error(d, modes), "from the stored record resampled to f_s"
-    claims = claims_of.vmd_modes(g.label(i), list(cf), recon, origin, imf1_mean, d_mean,
-                                 float(np.max(np.abs(modes[0]))), float(np.max(np.abs(d))), std_ratio,
-                                 not (math.isclose(ra, 0.4) and math.isclose(n, 0.5e8)))
+    max_imf1 = float(g["imf1_max"][i]) if g.has("imf1_max") else float(np.max(np.abs(modes[0])))
+    max_d = float(g["vibration_max"][i]) if g.has("vibration_max") else float(np.max(np.abs(d)))
+    claims = claims_of.vmd_modes(g.label(i), list(cf), recon, origin, imf1_mean, d_mean, max_imf1, max_d,
+                                 std_ratio, not (math.isclose(ra, 0.4) and math.isclose(n, 0.5e8)),
+                                 demeaned=_demeaned_imf1(d, modes.shape[1], config))
     return PaperFigure("Fig 20", "Fig 20: VMD modes", rec, claims, "Study outputs of the archive (imf, "
                                                                     "imf_centre_frequency, deflection).")
+
+
+def _demeaned_imf1(d: NDArray[np.float64], n_vmd: int, config: ModelConfig) -> tuple[float, float, float]:
+    """Of IMF1 of δ − mean (the imf1_ac reading), computed at report time from the stored record resampled to
+    the VMD rate: its correlation with δ − mean, max|IMF1| / max|δ − mean| and its centre frequency [Hz]."""
+    from ....physics.features import imf_decomposition
+    from ....physics.geometry import mesh_geometry
+
+    sig = resample_periodic(d, n_vmd)
+    res = imf_decomposition(sig, config.settings, mesh_geometry(config.pair).mesh_frequency, demeaned=True)
+    ac, imf1 = sig[0] - sig[0].mean(), res.modes[0, 0]
+    return (float(np.corrcoef(imf1, ac)[0, 1]), float(np.max(np.abs(imf1)) / np.max(np.abs(ac))),
+            float(res.centre_frequency[0, 0] * config.settings.vmd_sample_rate))
 
 
 def _reconstruction_error(d: NDArray[np.float64], modes: NDArray[np.float64]) -> float:
@@ -262,7 +279,43 @@ def _reconstruction_error(d: NDArray[np.float64], modes: NDArray[np.float64]) ->
     return float(np.linalg.norm(modes.sum(axis=0) - sig) / np.linalg.norm(sig))
 
 
-def fig21(g: Grid, figs: FigureSet) -> PaperFigure | None:
+def _spreads(g: Grid, v: NDArray[np.float64]) -> tuple[dict[float, list[float]], dict[float, list[float]]]:
+    across_ra = {float(n): [float(v[i]) for _, i in g.at_n(n)] for n in g.ns}
+    across_n = {float(ra): [float(v[i]) for _, i in g.at_ra(ra)] for ra in g.ras}
+    return across_ra, across_n
+
+
+def _imf1_variants(g: Grid, config: ModelConfig, archive_max: NDArray[np.float64]) -> list[claims_of.IMF1Spreads]:
+    """Fig 21's claim under both IMF1 readings and both contact laws: the archive's values, and the others
+    evaluated at report time on the archive's (Ra, N) grid (16 samples, under a second)."""
+    from ....physics.chain import evaluate_chain
+
+    main = claims_of.MAIN_STUDY_CONTACT_LOSS
+    ras = np.array([r for r in g.ras for _ in g.ns])
+    ns = np.array([n for _ in g.ras for n in g.ns])
+    out: list[claims_of.IMF1Spreads] = []
+    for contact_loss in dict.fromkeys((config.settings.contact_loss, main)):
+        cfg = config.replace(contact_loss=contact_loss)
+        r = evaluate_chain({"Ra": ras, "meshing_count": ns}, cfg, outputs=["imf1_max", "imf1_ac_max"])
+        for reading in ("imf1_max", "imf1_ac_max"):
+            values = np.full(archive_max.shape, np.nan)
+            for ra, n, x in zip(ras, ns, r[reading], strict=True):
+                i = g.index(float(ra), float(n))
+                if i is not None:
+                    values[i] = x
+            if contact_loss == config.settings.contact_loss and reading == "imf1_max":
+                values = archive_max  # what the archive stores (and the figure shows)
+            name = "contact loss" if contact_loss else "linear mesh"
+            label = f"{reading} ({'as is' if reading == 'imf1_max' else 'demeaned'}), {name}"
+            if contact_loss == config.settings.contact_loss and reading == "imf1_max":
+                label += " (stored in this archive)"
+            else:
+                label += " (evaluated at report time)"
+            out.append(claims_of.IMF1Spreads(label, contact_loss == main, *_spreads(g, values)))
+    return out
+
+
+def fig21(g: Grid, figs: FigureSet, config: ModelConfig) -> PaperFigure | None:
     """Fig 21: the maximum of IMF1 against the grade and against the meshing count."""
     if not g.has("imf1_max"):
         return None
@@ -270,22 +323,18 @@ def fig21(g: Grid, figs: FigureSet) -> PaperFigure | None:
     fig, axes = new_figure(1, 2, width=7.2, height=3.4, sharey=True)
     reds = ("#D55E00", "#E69F00", "#CC79A7", "#882255")
     blues = ("#0072B2", "#56B4E9", "#009E73", "#332288")
-    across_ra: dict[float, list[float]] = {}
-    across_n: dict[float, list[float]] = {}
     for k, n in enumerate(g.ns):
         pts = g.at_n(n)
         ax = axes[0, 0]
         ax.plot([r for r, _ in pts], [v[i] * 1e6 for _, i in pts], "-", color=reds[k % 4], label=f"N = {n_text(n)}")
         for r, i in pts:
             ax.plot([r], [v[i] * 1e6], "o", color=reds[k % 4], mfc=reds[k % 4] if g.ok(i) else "white")
-        across_ra[float(n)] = [float(v[i]) for _, i in pts]
     for k, ra in enumerate(g.ras):
         pts = g.at_ra(ra)
         ax = axes[0, 1]
         ax.plot([n / 1e8 for n, _ in pts], [v[i] * 1e6 for _, i in pts], "-", color=blues[k % 4], label=f"Ra {ra:g}")
         for n, i in pts:
             ax.plot([n / 1e8], [v[i] * 1e6], "o", color=blues[k % 4], mfc=blues[k % 4] if g.ok(i) else "white")
-        across_n[float(ra)] = [float(v[i]) for _, i in pts]
     axes[0, 0].set_xscale("log", base=2)
     axes[0, 0].set_xticks(g.ras, [f"{r:g}" for r in g.ras])
     axes[0, 0].minorticks_off()
@@ -302,6 +351,6 @@ def fig21(g: Grid, figs: FigureSet) -> PaperFigure | None:
                     "Maximum of IMF1 (the lowest VMD mode of δ) against the roughness grade at each meshing count "
                     "(red) and against the meshing count at each grade (blue) (study output imf1_max; hollow "
                     "markers: invalid samples).")
-    claim = claims_of.imf1_roughness_against_wear(across_ra, across_n)
+    claim = claims_of.imf1_roughness_against_wear(_imf1_variants(g, config, v))
     claims = [claim] if claim is not None else []
     return PaperFigure("Fig 21", "Fig 21: IMF1 maximum against Ra and N", rec, claims, "Study output of the archive.")

@@ -50,7 +50,7 @@ def paper_figures(ds: Any, figs: FigureSet, config: ModelConfig, *, seed: int = 
         ("Fig 18", lambda: fig18(g, figs)),
         ("Fig 19", lambda: fig19(g, figs, config)),
         ("Fig 20", lambda: fig20(g, figs, config)),
-        ("Fig 21", lambda: fig21(g, figs)),
+        ("Fig 21", lambda: fig21(g, figs, config)),
     ]
     for name, make in steps:
         say(f"paper {name}")

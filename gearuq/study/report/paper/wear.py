@@ -57,7 +57,11 @@ def fig7(g: Grid, figs: FigureSet, config: ModelConfig) -> PaperFigure | None:
     v16 = g.value("wear_depth_max_pinion", 1.6, n_used) if has else None
     maxes = [(float(ra), g.value("wear_depth_max_pinion", ra, n_used)) for ra in g.ras] if has else []
     ratios = claims_of.wear_depth_ratios([(ra, v) for ra, v in maxes if v is not None and v > 0])
-    claims = [claims_of.wear_depth_ra32(v32, n_used, n_target), claims_of.wear_depth_ra16(v16, n_used, n_target)]
+    d, st = config.defaults, config.settings
+    calibration = (f"pinion torque T1 = {d.torque:g} N·m, pressure-viscosity coefficient α_pv = "
+                   f"{d.pressure_viscosity:g} 1/Pa, W-M sample length L_r = {st.wm_length_scale * 1e3:g} mm")
+    claims = [claims_of.wear_depth_ra32(v32, n_used, n_target, calibration),
+              claims_of.wear_depth_ra16(v16, n_used, n_target)]
     claims += [ratios] if ratios is not None else []
     text = ("Study outputs of the archive. The status 'invalid' of the worn Ra3.2 samples concerns the dynamics "
             "(the linear mesh in tension); the wear is computed before the dynamics and holds for every sample.")
