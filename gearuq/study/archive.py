@@ -53,7 +53,7 @@ from .errors import ArchiveCorrupt, ArchiveError
 from .models import Model
 from .sampling import Design, bootstrap_seed, design_seed
 from .schema import Study
-from .sensitivity import ANALYSIS_DIMS, ANALYSIS_VARIABLES
+from .sensitivity import ANALYSIS_COORDS, ANALYSIS_DIMS, ANALYSIS_VARIABLES
 from .status import FLAG_MEANINGS, FLAG_VALUES, Status
 
 if TYPE_CHECKING:
@@ -114,6 +114,7 @@ RESERVED: dict[str, str] = {
     **{name: "a dimension of the gear chain's outputs" for name in COORD_ATTRS if name not in CORE_COORDS},
     **{name: "a variable of the archive's analysis" for name in ANALYSIS_VARIABLES},
     **{name: "a dimension of the archive's analysis" for name in ANALYSIS_DIMS},
+    **{name: "a coordinate of the archive's analysis" for name in ANALYSIS_COORDS},
     STAGING: "a folder the archive's writer uses", TRASH: "a folder the archive's writer uses",
 }
 RESERVED_NAMES: tuple[str, ...] = tuple(RESERVED)
@@ -201,7 +202,7 @@ def layout_order(names: Iterable[str], attrs: Mapping[str, Any]) -> list[str]:
 
 
 def _coord_order(names: Iterable[str]) -> list[str]:
-    rank = {n: i for i, n in enumerate(tuple(COORD_ATTRS) + ANALYSIS_DIMS)}
+    rank = {n: i for i, n in enumerate(tuple(COORD_ATTRS) + ANALYSIS_DIMS + ANALYSIS_COORDS)}
     return sorted(names, key=lambda n: (rank.get(n, len(rank)), n))
 
 
@@ -282,8 +283,8 @@ class Archive:
         described = model.parameters(tuple(i.name for i in study.inputs))
         for spec in study.inputs:
             attrs_in = {"units": described[spec.name].units, "long_name": described[spec.name].long_name,
-                        "distribution": spec.distribution.describe() if spec.distribution else "grid values",
-                        "group": spec.group or ""}
+                        "distribution": spec.distribution_text, "group": spec.group or "",
+                        "dependence": spec.dependence}
             data[spec.name] = (("sample",), design.values[spec.name], attrs_in)
         data["design_unit"] = (("sample", "input"), design.unit,
                                {"long_name": "unit-cube coordinates of the design (before the inverse CDFs)",
@@ -671,7 +672,8 @@ def study_attributes(study: Study, model: Model, n: int) -> dict[str, Any]:
         "model_options": about["model_options"],
         "inputs": [i.name for i in study.inputs],
         "factors": list(study.factors),
-        "groups": list(study.groups) if study.groups else [],
+        "groups": study.factor_inputs,
+        "joint_distributions": {g: j.provenance() for g, j in study.joints.items()},
         "outputs": list(model.outputs()),
         "analysed_outputs": list(study.outputs),
         "n_samples": n,

@@ -389,8 +389,8 @@ class _Checker:
         described = model.parameters(tuple(i.name for i in self.study.inputs))
         for spec in self.study.inputs:
             want = {"units": described[spec.name].units, "long_name": described[spec.name].long_name,
-                    "distribution": spec.distribution.describe() if spec.distribution else "grid values",
-                    "group": spec.group or ""}
+                    "distribution": spec.distribution_text, "group": spec.group or "",
+                    "dependence": spec.dependence}
             self.variable_attrs(spec.name, want)
         for name, out in model.outputs().items():
             self.variable_attrs(name, {"units": out.units, "long_name": out.long_name})
@@ -416,7 +416,7 @@ class _Checker:
     def analysis(self) -> None:
         if self.study is None:
             return
-        from .sensitivity import analyse
+        from .sensitivity import analyse, with_stored_settings
 
         state = self.attrs.get(ANALYSIS_STATE, "complete")
         if state == "writing":
@@ -430,8 +430,9 @@ class _Checker:
             return
         outputs = {name: self.values[name] for name in self.study.outputs if name in self.values}
         inputs = {name: self.values[name] for name in _names(self.attrs, "inputs") if name in self.values}
-        result = analyse(self.study, unit=self.values["design_unit"], block=self.values["design_block"],
-                         status=self.values["status"], outputs=outputs, inputs=inputs)
+        result = analyse(with_stored_settings(self.study, self.attrs), unit=self.values["design_unit"],
+                         block=self.values["design_block"], status=self.values["status"], outputs=outputs,
+                         inputs=inputs)
         fresh = result.dataset
         layout = self.layout()
         stored_vars = [name for name in self.arrays if name not in layout and name not in fresh.coords]

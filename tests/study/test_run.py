@@ -156,7 +156,8 @@ def test_export_netcdf_and_csv(small_sobol, tmp_path):
 
 def test_validate_and_show_commands(capsys, tmp_path):
     assert main(["validate", str(ROOT / "studies" / "sobol.toml")]) == 0
-    assert "8192 evaluations" in capsys.readouterr().out
+    out = capsys.readouterr().out  # the main job: N = 1024 first order, then rounds up to N = 2048
+    assert "5120 evaluations; then rounds" in out and "up to 10240 evaluations" in out and "Table 2 roughness" in out
     bad = tmp_path / "bad.toml"
     bad.write_text("[study]\nname = 'x'\n")
     assert main(["validate", str(bad)]) == 2
@@ -335,3 +336,9 @@ def test_groups_list_their_members_when_a_constant_input_comes_first(write_study
 
     ds = xr.open_zarr(tmp_path / "res" / "cg.zarr", consolidated=False)
     assert factor_inputs(ds) == {"first": ["x1"], "second": ["x2"]}
+    assert ds.attrs["groups"] == {"first": ["x1"], "second": ["x2"]}  # stored once, as the mapping
+    from gearuq.study.report import make_report
+
+    page = make_report(tmp_path / "res" / "cg.zarr", tmp_path / "report", quiet=True).read_text()
+    assert "<th>groups</th><td>first = x1; second = x2</td>" in page
+    assert "<td>first</td><td>x1</td>" in page and "<td>second</td><td>x2</td>" in page  # the ranking's inputs
