@@ -27,6 +27,8 @@ from pathlib import Path
 EXHAUSTIVE = os.environ.get("GEARUQ_FAULTS", "") == "exhaustive"
 #: Global attributes a run rewrites with its own times and commands: not part of the comparison.
 VOLATILE = ("runs", "finished", "versions_last_run", "history", "created", "run_in_progress")
+#: the keys of the records of extensions and convergence rounds that say when they were made and how long it took
+WHEN = ("at", "run_seconds")
 
 
 @dataclass
@@ -72,9 +74,12 @@ def snapshot(archive: Path) -> dict[str, str]:
                 out[rel] = hashlib.sha256(f.read_bytes()).hexdigest()
                 continue
             doc["attributes"] = {k: v for k, v in doc["attributes"].items() if k not in VOLATILE}
-            if isinstance(doc["attributes"].get("extensions"), list):  # when each extension was made
-                doc["attributes"]["extensions"] = [{k: v for k, v in e.items() if k != "at"}
-                                                   for e in doc["attributes"]["extensions"]]
+            attrs = doc["attributes"]
+            for key in ("extensions", "convergence_rounds"):  # when each extension or round was made, and its time
+                if isinstance(attrs.get(key), list):
+                    attrs[key] = [{k: v for k, v in e.items() if k not in WHEN} for e in attrs[key]]
+            if isinstance(attrs.get("convergence_stop"), dict):
+                attrs["convergence_stop"] = {k: v for k, v in attrs["convergence_stop"].items() if k not in WHEN}
             out[rel] = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
         else:
             out[rel] = hashlib.sha256(f.read_bytes()).hexdigest()

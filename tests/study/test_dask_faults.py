@@ -97,10 +97,14 @@ def test_local_workers_killed_at_random_moments_never_hang_a_run(tmp_path):
     assert pilot.returncode == 0, pilot.stderr
     reference = without_measured(snapshot(tmp_path / "ref" / "k.zarr"))
     bound = 3 * pilot_s + 20 + _timing.bound(20)
-    archive = tmp_path / "res" / "k.zarr"
+    archive = tmp_path / "res-1" / "k.zarr"
+    finished: list[Path] = []
     rng = random.Random(7)
     kills, runs = 0, 0
-    while kills < 20 and runs < 12:
+    while kills < 20 and runs < 30:
+        if (archive / "zarr.json").exists() and chunks_to_do(archive, 16) == 0:
+            finished.append(archive)  # nothing left to kill a worker over: the next runs start another archive
+            archive = tmp_path / f"res-{len(finished) + 1}" / "k.zarr"
         runs += 1
         fig.attempts += 1
         trace = tmp_path / f"trace-{runs}"
@@ -153,11 +157,11 @@ def test_local_workers_killed_at_random_moments_never_hang_a_run(tmp_path):
                         "--resume"], env={**env, "GEARUQ_TEST_DELAY": "0"}, cwd=ROOT, capture_output=True, text=True,
                        timeout=bound)
     assert r.returncode == 0, r.stderr
-    diff = differences(without_measured(snapshot(archive)), reference)
-    fig.identical += not diff
-    fig.silent_wrong += bool(diff)
-    print(fig.report() + f"; {runs} runs, bound {bound:.0f} s (pilot {pilot_s:.1f} s)")
-    assert not diff, diff[:5]
+    diffs = [differences(without_measured(snapshot(a)), reference) for a in finished + [archive]]
+    fig.identical += sum(not d for d in diffs)
+    fig.silent_wrong += sum(bool(d) for d in diffs)
+    print(fig.report() + f"; {runs} runs over {len(diffs)} archives, bound {bound:.0f} s (pilot {pilot_s:.1f} s)")
+    assert not any(diffs), [d[:5] for d in diffs if d]
     assert fig.lost == 0
 
 
