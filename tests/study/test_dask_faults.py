@@ -119,8 +119,8 @@ def test_local_workers_killed_at_random_moments_never_hang_a_run(tmp_path):
         def killer(proc: subprocess.Popen[str] = proc, landed: list[int] = landed, trace: Path = trace) -> None:
             while proc.poll() is None:
                 time.sleep(rng.uniform(0.2, 1.2))
-                if "archive_ready" not in {p for _, p, _ in _faults.read_trace(trace)}:
-                    continue
+                if "after_chunk" not in {p for _, p, _ in _faults.read_trace(trace)}:
+                    continue  # the cluster is not up yet (killing a worker while it starts is a start-up fault)
                 now = time.time()
                 workers = [w for w in worker_processes(proc.pid) if now - w.create_time() > 1.0]
                 if not workers:  # a worker killed while its cluster starts is a different fault: start-up
