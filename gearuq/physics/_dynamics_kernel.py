@@ -1,4 +1,4 @@
-"""numba-compiled RK4 kernel of :mod:`gearuq.physics.dynamics` (one sample at a time, state in registers).
+"""numba-compiled RK4 kernel of :mod:`gearuq.physics.dynamics` (blocks of LANES samples, one per SIMD lane).
 
 :func:`gearuq.physics._dynamics_numpy.simulate_numpy` is the plain numpy mirror of this kernel; a
 test compares the two. Every array is addressed by the named indices of :mod:`._dynamics_layout`;
@@ -6,8 +6,10 @@ the statistics of a piece and the refinement of a sub-step at the switching inst
 contact-loss force law are the shared scalar functions of :mod:`._dynamics_scalar` and
 :mod:`._dynamics_events`, compiled here.
 
-The common step of a sub-step is integrated in registers with the force law of the current piece.
-With contact loss it is checked at its end and on the cubic interpolant of the deflection between
+The common step of a sub-step is integrated for a block of samples at once, structure of arrays: each
+RK4 stage is one loop over the block's lanes (vectorised by LLVM), each lane with the force law of
+its own piece; the lanes' arithmetic is that of the numpy path, operation for operation, so the two
+agree to the last bit. With contact loss it is checked at its end and on the cubic interpolant of the deflection between
 its ends (a contact or a flight shorter than the step); only a sub-step that leaves its piece is
 handed to :func:`refine_substep`, which redoes it piece by piece. The step grid is the same for
 every sample. (Checking the RK4 stages too found no switch more on 200 main-study samples and made
@@ -58,8 +60,11 @@ from ._dynamics_layout import (
     LONG_COS_PINION,
     LONG_SIN_GEAR,
     LONG_SIN_PINION,
+    N_PARAMETERS,
+    N_RECORDS,
     N_STATE,
     N_STATS,
+    N_TABLE_FIELDS,
     NEGATIVE_TIME,
     PINION_ABS_MAX,
     PINION_ANGULAR_FREQUENCY,
@@ -92,7 +97,7 @@ from ._dynamics_layout import (
     Y2,
     P,
 )
-from ._dynamics_scalar import force, force_rate, hermite_extrema, mode_of, negative_fraction
+from ._dynamics_scalar import force, force_rate, hermite_extrema, inline_jitable, jitable, mode_of, negative_fraction
 
 
 def _invalidate_stale_cache() -> None:
@@ -112,306 +117,470 @@ _invalidate_stale_cache()
 Array = NDArray[np.float64]
 
 
+#: Samples integrated together, one per SIMD lane: each RK4 stage of a sub-step is one loop over the lanes of a
+#: block with the arithmetic of one sample in its body, which LLVM vectorises across the lanes; short loops of
+#: independent iterations keep the core's pipelines full (one sample's step is a chain of dependent operations).
+LANES = 16
+
+# Rows of the lane work vector ``W``: row r of lane l is W[r * LANES + l] (a constant stride, so that the
+# compiler proves the rows distinct and vectorises the loops over the lanes without run-time alias checks).
+_Z = 0  # the state at the start of the sub-step (N_STATE rows)
+_S = _Z + N_STATE  # the state of the current RK4 stage
+_K = _S + N_STATE  # the weighted sum of the stage derivatives
+_T = _K + N_STATE  # the common step's end state, handed to the refinement where a lane leaves its piece
+_MODE = _T + N_STATE  # the piece of the force law (a float holding FREE, DRIVE, BACK or LINEAR)
+_ST = _MODE + 1  # the record statistics (N_STATS rows)
+_D_A = _ST + N_STATS  # deflection, its rate, the force and its rate at the start of the sub-step
+_DD_A = _D_A + 1
+_F_A = _DD_A + 1
+_FD_A = _F_A + 1
+_LEAVES = _FD_A + 1  # 1.0 where the lane leaves its piece in this sub-step (refined after the lane loops)
+_CROSSES = _LEAVES + 1  # 1.0 where the deflection crosses zero inside the step (its share found after the loops)
+_CROSS_D0 = _CROSSES + 1  # the crossing step's deflection, slopes per normalised time and extrema
+_CROSS_M0 = _CROSS_D0 + 1
+_CROSS_D1 = _CROSS_M0 + 1
+_CROSS_M1 = _CROSS_D1 + 1
+_CROSS_LO = _CROSS_M1 + 1
+_CROSS_HI = _CROSS_LO + 1
+_REC = _CROSS_HI + 1  # the values recorded at the sub-step start (N_RECORDS rows)
+_ROWS = _REC + N_RECORDS
+
+
+@inline_jitable
+def _long_period_error(a1: float, b1: float, a2: float, b2: float, S1: float, C1: float, S2: float, C2: float,
+                       w1: float, w2: float) -> tuple[float, float, float]:
+    """e_l = A_l1 sin(omega1 t + phi1) + A_l2 sin(omega2 t + phi2), its rate and acceleration, from the sines
+    and cosines of both shaft angles (S, C) and the coefficients a = A cos(phi), b = A sin(phi)."""
+    el1 = a1 * S1 + b1 * C1
+    el2 = a2 * S2 + b2 * C2
+    return el1 + el2, w1 * (a1 * C1 - b1 * S1) + w2 * (a2 * C2 - b2 * S2), -(w1 * w1 * el1 + w2 * w2 * el2)
+
+
+@inline_jitable
+def _deflections(p: float, y1: float, y2: float, vp: float, vy1: float, vy2: float, e: float, ed: float, el: float,
+                 eld: float, bl: float, ew: float, ewd: float) -> tuple[float, float, float, float]:
+    """delta, delta' and the back-flank delta_b = delta + backlash + e_w, delta_b' at a stage state."""
+    d = p + y1 - y2 - (e + el)
+    dd = vp + vy1 - vy2 - (ed + eld)
+    return d, dd, d + (bl + ew), dd + ewd
+
+
+@inline_jitable
+def _accelerations(mode: float, k: float, c: float, d: float, dd: float, db: float, ddb: float, mu: float, phi: float,
+                   kb: float, cb1: float, cb2: float, Fs: float, im1: float, im2: float, ime: float, y1: float,
+                   y2: float, x1: float, x2: float, vy1: float, vy2: float, vx1: float,
+                   vx2: float) -> tuple[float, float, float, float, float, float]:
+    """The mesh force of the piece ``mode`` and the five accelerations of the equations of motion [spec 6]."""
+    F = force(mode, k, c, d, dd, db, ddb)
+    Ff = mu * phi * F
+    return (F, (-cb1 * vy1 - kb * y1 - F) * im1, (-cb2 * vy2 - kb * y2 + F) * im2, (Fs - F) * ime,
+            (-cb1 * vx1 - kb * x1 - Ff) * im1, (-cb2 * vx2 - kb * x2 + Ff) * im2)
+
+
+@inline_jitable
+def _lane_parameters(pl: Array, l: int) -> tuple[float, ...]:
+    """Lane ``l``'s parameters: k_b, c_b1, c_b2, F_s, mu, backlash, the long-period coefficients a1, b1, a2, b2 and
+    the inverse masses 1/m1, 1/m2, 1/m_e (the loads of unused ones are removed by the compiler)."""
+    return (pl[SUPPORT_STIFFNESS * LANES + l], pl[SUPPORT_DAMPING_PINION * LANES + l],
+            pl[SUPPORT_DAMPING_GEAR * LANES + l], pl[STATIC_FORCE * LANES + l], pl[FRICTION_COEFFICIENT * LANES + l],
+            pl[BACKLASH * LANES + l], pl[LONG_SIN_PINION * LANES + l], pl[LONG_COS_PINION * LANES + l],
+            pl[LONG_SIN_GEAR * LANES + l], pl[LONG_COS_GEAR * LANES + l], pl[INVERSE_MASS_PINION * LANES + l],
+            pl[INVERSE_MASS_GEAR * LANES + l], pl[INVERSE_EQUIVALENT_MASS * LANES + l])
+
+
+@inline_jitable
+def _node_values(tl: Array, t: int) -> tuple[float, ...]:
+    """The table fields of one lane at one node (``t`` = its offset in the block): k_m, k_m', c_m, c_m', e, e',
+    e'', the friction share, e_w, e_w', e_w''."""
+    return (tl[t + STIFFNESS * LANES], tl[t + STIFFNESS_RATE * LANES], tl[t + DAMPING * LANES],
+            tl[t + DAMPING_RATE * LANES], tl[t + ERROR * LANES], tl[t + ERROR_RATE * LANES],
+            tl[t + ERROR_ACCELERATION * LANES], tl[t + FRICTION_SHARE * LANES], tl[t + WEAR_ERROR * LANES],
+            tl[t + WEAR_ERROR_RATE * LANES], tl[t + WEAR_ERROR_ACCELERATION * LANES])
+
+
+@inline_jitable
+def _first_stage(W: Array, tl: Array, pl: Array, q: int, basis: tuple[float, float, float, float], w1: float,
+                 w2: float, h: float, nl: int, contact_loss: bool, jumps: bool, keep: bool) -> None:
+    """RK4 stage 1 of every lane at the start node ``q``: the piece after a jump of the tables, the values at the
+    sub-step start (and the record), the first derivative into the sum and the state of stage 2."""
+    S1, C1, S2, C2 = basis
+    for l in range(nl):
+        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+        y1 = W[(_Z + Y1) * LANES + l]
+        y2 = W[(_Z + Y2) * LANES + l]
+        p = W[(_Z + P) * LANES + l]
+        x1 = W[(_Z + X1) * LANES + l]
+        x2 = W[(_Z + X2) * LANES + l]
+        vy1 = W[(_Z + VY1) * LANES + l]
+        vy2 = W[(_Z + VY2) * LANES + l]
+        vp = W[(_Z + VP) * LANES + l]
+        vx1 = W[(_Z + VX1) * LANES + l]
+        vx2 = W[(_Z + VX2) * LANES + l]
+        mode = W[_MODE * LANES + l]
+        switches = W[(_ST + CONTACT_SWITCHES) * LANES + l]
+        el, eld, eldd = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
+        d, dd, db, ddb = _deflections(p, y1, y2, vp, vy1, vy2, e, ed, el, eld, bl, ew, ewd)
+        if contact_loss and jumps:  # the tables jump here (pairs in contact change): which piece?
+            new = mode_of(d, dd, db, ddb, k, c)
+            if new != mode:
+                mode = new
+                if keep:
+                    switches += 1.0
+        F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1, cb2, Fs, im1, im2, ime,
+                                                   y1, y2, x1, x2, vy1, vy2, vx1, vx2)
+        W[_MODE * LANES + l] = mode
+        W[(_ST + CONTACT_SWITCHES) * LANES + l] = switches
+        W[_D_A * LANES + l] = d
+        W[_DD_A * LANES + l] = dd
+        W[_F_A * LANES + l] = F
+        if keep:
+            ddd = ap + ay1 - ay2 - (edd + eldd)
+            W[_FD_A * LANES + l] = force_rate(mode, k, kd, c, cd, d, dd, ddd, db, ddb, ddd + ewdd)
+            W[(_REC + RECORD_DEFLECTION) * LANES + l] = d
+            W[(_REC + RECORD_MESH_FORCE) * LANES + l] = F
+            W[(_REC + RECORD_PINION_DISPLACEMENT) * LANES + l] = y1
+        W[(_K + Y1) * LANES + l] = 0.0 + 1.0 * vy1
+        W[(_K + Y2) * LANES + l] = 0.0 + 1.0 * vy2
+        W[(_K + P) * LANES + l] = 0.0 + 1.0 * vp
+        W[(_K + X1) * LANES + l] = 0.0 + 1.0 * vx1
+        W[(_K + X2) * LANES + l] = 0.0 + 1.0 * vx2
+        W[(_K + VY1) * LANES + l] = 0.0 + 1.0 * ay1
+        W[(_K + VY2) * LANES + l] = 0.0 + 1.0 * ay2
+        W[(_K + VP) * LANES + l] = 0.0 + 1.0 * ap
+        W[(_K + VX1) * LANES + l] = 0.0 + 1.0 * ax1
+        W[(_K + VX2) * LANES + l] = 0.0 + 1.0 * ax2
+        f = 0.5 * h
+        W[(_S + Y1) * LANES + l] = y1 + f * vy1
+        W[(_S + Y2) * LANES + l] = y2 + f * vy2
+        W[(_S + P) * LANES + l] = p + f * vp
+        W[(_S + X1) * LANES + l] = x1 + f * vx1
+        W[(_S + X2) * LANES + l] = x2 + f * vx2
+        W[(_S + VY1) * LANES + l] = vy1 + f * ay1
+        W[(_S + VY2) * LANES + l] = vy2 + f * ay2
+        W[(_S + VP) * LANES + l] = vp + f * ap
+        W[(_S + VX1) * LANES + l] = vx1 + f * ax1
+        W[(_S + VX2) * LANES + l] = vx2 + f * ax2
+
+
+@inline_jitable
+def _stage(W: Array, tl: Array, pl: Array, q: int, basis: tuple[float, float, float, float], w1: float, w2: float,
+           weight: float, f: float, h: float, nl: int, last: bool) -> None:
+    """RK4 stage 2, 3 or 4 of every lane at node ``q``: its derivative (times ``weight``) into the sum, then the
+    state of the next stage (``f`` times the derivative from the start), or after the last stage the step's end
+    state (into the trial rows)."""
+    S1, C1, S2, C2 = basis
+    for l in range(nl):
+        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+        sy1 = W[(_S + Y1) * LANES + l]
+        sy2 = W[(_S + Y2) * LANES + l]
+        sp = W[(_S + P) * LANES + l]
+        sx1 = W[(_S + X1) * LANES + l]
+        sx2 = W[(_S + X2) * LANES + l]
+        svy1 = W[(_S + VY1) * LANES + l]
+        svy2 = W[(_S + VY2) * LANES + l]
+        svp = W[(_S + VP) * LANES + l]
+        svx1 = W[(_S + VX1) * LANES + l]
+        svx2 = W[(_S + VX2) * LANES + l]
+        mode = W[_MODE * LANES + l]
+        el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
+        d, dd, db, ddb = _deflections(sp, sy1, sy2, svp, svy1, svy2, e, ed, el, eld, bl, ew, ewd)
+        F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1, cb2, Fs, im1, im2, ime,
+                                                   sy1, sy2, sx1, sx2, svy1, svy2, svx1, svx2)
+        ky1 = W[(_K + Y1) * LANES + l] + weight * svy1
+        ky2 = W[(_K + Y2) * LANES + l] + weight * svy2
+        kp = W[(_K + P) * LANES + l] + weight * svp
+        kx1 = W[(_K + X1) * LANES + l] + weight * svx1
+        kx2 = W[(_K + X2) * LANES + l] + weight * svx2
+        kvy1 = W[(_K + VY1) * LANES + l] + weight * ay1
+        kvy2 = W[(_K + VY2) * LANES + l] + weight * ay2
+        kvp = W[(_K + VP) * LANES + l] + weight * ap
+        kvx1 = W[(_K + VX1) * LANES + l] + weight * ax1
+        kvx2 = W[(_K + VX2) * LANES + l] + weight * ax2
+        y1 = W[(_Z + Y1) * LANES + l]
+        y2 = W[(_Z + Y2) * LANES + l]
+        p = W[(_Z + P) * LANES + l]
+        x1 = W[(_Z + X1) * LANES + l]
+        x2 = W[(_Z + X2) * LANES + l]
+        vy1 = W[(_Z + VY1) * LANES + l]
+        vy2 = W[(_Z + VY2) * LANES + l]
+        vp = W[(_Z + VP) * LANES + l]
+        vx1 = W[(_Z + VX1) * LANES + l]
+        vx2 = W[(_Z + VX2) * LANES + l]
+        if last:
+            h6 = h / 6.0
+            W[(_T + Y1) * LANES + l] = y1 + h6 * ky1
+            W[(_T + Y2) * LANES + l] = y2 + h6 * ky2
+            W[(_T + P) * LANES + l] = p + h6 * kp
+            W[(_T + X1) * LANES + l] = x1 + h6 * kx1
+            W[(_T + X2) * LANES + l] = x2 + h6 * kx2
+            W[(_T + VY1) * LANES + l] = vy1 + h6 * kvy1
+            W[(_T + VY2) * LANES + l] = vy2 + h6 * kvy2
+            W[(_T + VP) * LANES + l] = vp + h6 * kvp
+            W[(_T + VX1) * LANES + l] = vx1 + h6 * kvx1
+            W[(_T + VX2) * LANES + l] = vx2 + h6 * kvx2
+        else:
+            W[(_K + Y1) * LANES + l] = ky1
+            W[(_K + Y2) * LANES + l] = ky2
+            W[(_K + P) * LANES + l] = kp
+            W[(_K + X1) * LANES + l] = kx1
+            W[(_K + X2) * LANES + l] = kx2
+            W[(_K + VY1) * LANES + l] = kvy1
+            W[(_K + VY2) * LANES + l] = kvy2
+            W[(_K + VP) * LANES + l] = kvp
+            W[(_K + VX1) * LANES + l] = kvx1
+            W[(_K + VX2) * LANES + l] = kvx2
+            W[(_S + Y1) * LANES + l] = y1 + f * svy1
+            W[(_S + Y2) * LANES + l] = y2 + f * svy2
+            W[(_S + P) * LANES + l] = p + f * svp
+            W[(_S + X1) * LANES + l] = x1 + f * svx1
+            W[(_S + X2) * LANES + l] = x2 + f * svx2
+            W[(_S + VY1) * LANES + l] = vy1 + f * ay1
+            W[(_S + VY2) * LANES + l] = vy2 + f * ay2
+            W[(_S + VP) * LANES + l] = vp + f * ap
+            W[(_S + VX1) * LANES + l] = vx1 + f * ax1
+            W[(_S + VX2) * LANES + l] = vx2 + f * ax2
+
+
+@inline_jitable
+def _end_of_step(W: Array, tl: Array, pl: Array, q0: int, basis: tuple[float, float, float, float], w1: float,
+                 w2: float, h: float, nl: int, contact_loss: bool, keep: bool) -> None:
+    """After the common step of every lane: whether it left its piece (at the end, or in between on the step's
+    cubic interpolant), the statistics of the step for the lanes that did not, and their new state."""
+    S1, C1, S2, C2 = basis
+    q = q0 + 2  # the end node: the values below are one-sided there, before a jump
+    for l in range(nl):
+        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+        ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
+        ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
+        y1 = W[(_Z + Y1) * LANES + l]
+        p = W[(_Z + P) * LANES + l]
+        x1 = W[(_Z + X1) * LANES + l]
+        vy1 = W[(_Z + VY1) * LANES + l]
+        vp = W[(_Z + VP) * LANES + l]
+        vx1 = W[(_Z + VX1) * LANES + l]
+        n_y1 = W[(_T + Y1) * LANES + l]
+        n_y2 = W[(_T + Y2) * LANES + l]
+        n_p = W[(_T + P) * LANES + l]
+        n_x1 = W[(_T + X1) * LANES + l]
+        n_vy1 = W[(_T + VY1) * LANES + l]
+        n_vy2 = W[(_T + VY2) * LANES + l]
+        n_vp = W[(_T + VP) * LANES + l]
+        n_vx1 = W[(_T + VX1) * LANES + l]
+        mode = W[_MODE * LANES + l]
+        d_a = W[_D_A * LANES + l]
+        dd_a = W[_DD_A * LANES + l]
+        el, eld, eldd = _long_period_error(a1, b1, a2,
+                                           b2, S1, C1, S2, C2, w1, w2)
+        d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl, ew, ewd)
+        leaves = False
+        if contact_loss:
+            # left the piece by the end, or in between on the step's cubic interpolant (a contact or a flight
+            # shorter than the step)?
+            lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+            db_a = d_a + (bl + ew0)
+            ddb_a = dd_a + ewd0
+            lo_b, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
+            if mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode:
+                leaves = True
+            elif mode == DRIVE:
+                leaves = lo < 0.0
+            elif mode == FREE:
+                leaves = (hi > 0.0 and d_a <= 0.0 and d_b <= 0.0) or (lo_b < 0.0 and db_a >= 0.0 and db_b >= 0.0)
+        crosses = False
+        if keep:
+            ok = not leaves
+            F_a = W[_F_A * LANES + l]
+            Fd_a = W[_FD_A * LANES + l]
+            F_b = force(mode, k, c, d_b, dd_b, db_b, ddb_b)
+            ap_b = (Fs - F_b) * ime
+            ay1_b = (-cb1 * n_vy1 - kb * n_y1 - F_b) * im1
+            ay2_b = (-cb2 * n_vy2 - kb * n_y2 + F_b) * im2
+            ddd_b = ap_b + ay1_b - ay2_b - (edd + eldd)
+            Fd_b = force_rate(mode, k, kd, c, cd, d_b, dd_b, ddd_b, db_b, ddb_b, ddd_b + ewdd)
+            # the statistics of the step: _dynamics_scalar.accumulate_piece written out for the lanes that stay
+            # in their piece (the others are accumulated by the refinement)
+            lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+            r = (_ST + DEFLECTION_MAX) * LANES + l
+            W[r] = hi if (ok and hi > W[r]) else W[r]
+            r = (_ST + DEFLECTION_MIN) * LANES + l
+            W[r] = lo if (ok and lo < W[r]) else W[r]
+            hh = h * h / 12.0
+            r = (_ST + DEFLECTION_INTEGRAL) * LANES + l
+            W[r] = W[r] + (0.5 * h * (d_a + d_b) + hh * (dd_a - dd_b)) if ok else W[r]
+            sq_a = d_a * d_a
+            sq_b = d_b * d_b
+            r = (_ST + DEFLECTION_SQUARE_INTEGRAL) * LANES + l
+            W[r] = W[r] + (0.5 * h * (sq_a + sq_b) + hh * 2.0 * (d_a * dd_a - d_b * dd_b)) if ok else W[r]
+            r = (_ST + DEFLECTION_CUBE_INTEGRAL) * LANES + l
+            W[r] = (W[r] + (0.5 * h * (sq_a * d_a + sq_b * d_b) + hh * 3.0 * (sq_a * dd_a - sq_b * dd_b))
+                    if ok else W[r])
+            r = (_ST + DEFLECTION_FOURTH_INTEGRAL) * LANES + l
+            W[r] = (W[r] + (0.5 * h * (sq_a * sq_a + sq_b * sq_b) + hh * 4.0 * (sq_a * d_a * dd_a - sq_b * d_b * dd_b))
+                    if ok else W[r])
+            back = mode == BACK
+            r = (_ST + NEGATIVE_TIME) * LANES + l
+            W[r] = W[r] + h if (ok and (back or hi < 0.0)) else W[r]
+            r = (_ST + BACK_CONTACT_TIME) * LANES + l
+            W[r] = W[r] + h if (ok and back) else W[r]
+            crosses = ok and not back and not (hi < 0.0) and lo < 0.0  # roots of the cubic, after the loops
+            W[_CROSS_D0 * LANES + l] = d_a
+            W[_CROSS_M0 * LANES + l] = dd_a * h
+            W[_CROSS_D1 * LANES + l] = d_b
+            W[_CROSS_M1 * LANES + l] = dd_b * h
+            W[_CROSS_LO * LANES + l] = lo
+            W[_CROSS_HI * LANES + l] = hi
+            free = mode == FREE
+            lo, hi = hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
+            if free:
+                lo = 0.0
+                hi = 0.0
+            elif mode == DRIVE and lo < 0.0:
+                lo = 0.0
+            elif back and hi > 0.0:
+                hi = 0.0
+            on = ok and not free
+            r = (_ST + FORCE_INTEGRAL) * LANES + l
+            W[r] = W[r] + (0.5 * h * (F_a + F_b) + hh * (Fd_a - Fd_b)) if on else W[r]
+            r = (_ST + FORCE_SQUARE_INTEGRAL) * LANES + l
+            W[r] = W[r] + (0.5 * h * (F_a * F_a + F_b * F_b) + hh * 2.0 * (F_a * Fd_a - F_b * Fd_b)) if on else W[r]
+            r = (_ST + FORCE_MAX) * LANES + l
+            W[r] = hi if (ok and hi > W[r]) else W[r]
+            r = (_ST + FORCE_MIN) * LANES + l
+            W[r] = lo if (ok and lo < W[r]) else W[r]
+            lo, hi = hermite_extrema(y1, vy1, n_y1, n_vy1, h)
+            ay = hi if hi > -lo else -lo
+            r = (_ST + PINION_ABS_MAX) * LANES + l
+            W[r] = ay if (ok and ay > W[r]) else W[r]
+            r = (_ST + PINION_SQUARE_INTEGRAL) * LANES + l
+            W[r] = W[r] + (0.5 * h * (y1 * y1 + n_y1 * n_y1) + hh * 2.0 * (y1 * vy1 - n_y1 * n_vy1)) if ok else W[r]
+            r = (_ST + PINION_X_SQUARE_INTEGRAL) * LANES + l
+            W[r] = W[r] + (0.5 * h * (x1 * x1 + n_x1 * n_x1) + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1)) if ok else W[r]
+            lo, hi = hermite_extrema(p, vp, n_p, n_vp, h)
+            r = (_ST + TRANSMISSION_ERROR_MAX) * LANES + l
+            W[r] = hi if (ok and hi > W[r]) else W[r]
+            r = (_ST + TRANSMISSION_ERROR_MIN) * LANES + l
+            W[r] = lo if (ok and lo < W[r]) else W[r]
+        W[_LEAVES * LANES + l] = 1.0 if leaves else 0.0
+        W[_CROSSES * LANES + l] = 1.0 if crosses else 0.0
+        if not leaves:
+            for m in range(N_STATE):
+                W[(_Z + m) * LANES + l] = W[(_T + m) * LANES + l]
+
+
+def lane_blocks(array: Array) -> Array:
+    """(n, ...) per-sample rows as ceil(n / LANES) lane blocks, each the C-order flattening of (..., LANES), the
+    last block padded with copies of the last sample (integrated alongside, never stored)."""
+    n = array.shape[0]
+    blocks = -(-n // LANES)
+    padded = np.concatenate([array, np.repeat(array[-1:], blocks * LANES - n, axis=0)], axis=0)
+    lanes = padded.reshape((blocks, LANES) + array.shape[1:])
+    return np.ascontiguousarray(np.moveaxis(lanes, 1, -1)).reshape(blocks, -1)
+
+
 @numba.njit(cache=True, error_model="numpy")
-def simulate_kernel(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array,
-                    record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array, z0: Array, n_tr: int, n_rec: int,
-                    M: int, contact_loss: bool, keep_series: bool, uniform: Array,
+def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array,
+                    h_sub: Array, phase_span: Array, record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array,
+                    z0: Array, n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, uniform: Array,
                     stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
-    """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`; fills ``uniform`` and ``stats``."""
+    """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, plus ``tab`` and ``par`` as lane
+    blocks (:func:`lane_blocks`): ``tab_lanes`` (blocks, 3 n_sub x N_TABLE_FIELDS x LANES), ``par_lanes``
+    (blocks, N_PARAMETERS x LANES). Fills ``uniform`` and ``stats``.
+
+    Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane, a fifth checks for a
+    switch and adds the statistics; then the lanes that leave their piece are refined one by one
+    (:func:`refine_substep`, the scalar code), and the few steps whose deflection crosses zero get their
+    share of negative time. Each lane does the arithmetic of the numpy path, in the same order.
+    """
     n = tab.shape[0]
     n_sub = h_sub.shape[0]
     z1n = sin1.shape[0]
     z2n = sin2.shape[0]
+    nl = par_lanes.shape[1] // N_PARAMETERS  # == LANES, not a compile-time constant: loops vectorised, not unrolled
+    w1 = par[0, PINION_ANGULAR_FREQUENCY]
+    w2 = par[0, GEAR_ANGULAR_FREQUENCY]
+    W = np.empty(_ROWS * LANES)
     work = np.empty((WORK_ROWS, N_STATE))
     zbuf = np.empty(N_STATE)
     ztrial = np.empty(N_STATE)
-    for i in range(n):
-        pr = par[i]
-        kb = pr[SUPPORT_STIFFNESS]
-        cb1 = pr[SUPPORT_DAMPING_PINION]
-        cb2 = pr[SUPPORT_DAMPING_GEAR]
-        Fs = pr[STATIC_FORCE]
-        mu = pr[FRICTION_COEFFICIENT]
-        bl = pr[BACKLASH]
-        a1 = pr[LONG_SIN_PINION]
-        b1 = pr[LONG_COS_PINION]
-        a2 = pr[LONG_SIN_GEAR]
-        b2 = pr[LONG_COS_GEAR]
-        im1 = pr[INVERSE_MASS_PINION]  # multiplications instead of 20 divisions per step
-        im2 = pr[INVERSE_MASS_GEAR]
-        ime = pr[INVERSE_EQUIVALENT_MASS]
-        w1 = pr[PINION_ANGULAR_FREQUENCY]
-        w2 = pr[GEAR_ANGULAR_FREQUENCY]
-        w1s = w1 * w1
-        w2s = w2 * w2
-        y1 = z0[i, Y1]
-        y2 = z0[i, Y2]
-        p = z0[i, P]
-        x1 = z0[i, X1]
-        x2 = z0[i, X2]
-        vy1 = z0[i, VY1]
-        vy2 = z0[i, VY2]
-        vp = z0[i, VP]
-        vx1 = z0[i, VX1]
-        vx2 = z0[i, VX2]
-        st = np.zeros(N_STATS)
-        for m in STATS_MAXIMA:
-            st[m] = -np.inf
-        for m in STATS_MINIMA:
-            st[m] = np.inf
-        mode = DRIVE if contact_loss else LINEAR  # static equilibrium start; re-evaluated at the first node
+    st = np.empty(N_STATS)
+    for b in range(tab_lanes.shape[0]):
+        tl = tab_lanes[b]
+        pl = par_lanes[b]
+        for l in range(LANES):
+            i = min(b * LANES + l, n - 1)
+            for m in range(N_STATE):
+                W[(_Z + m) * LANES + l] = z0[i, m]
+            for m in range(N_STATS):
+                W[(_ST + m) * LANES + l] = 0.0
+            for m in STATS_MAXIMA:
+                W[(_ST + m) * LANES + l] = -np.inf
+            for m in STATS_MINIMA:
+                W[(_ST + m) * LANES + l] = np.inf
+            W[_MODE * LANES + l] = DRIVE if contact_loss else LINEAR  # static equilibrium start
         for period in range(n_tr + n_rec):
             r1 = period % z1n
             r2 = period % z2n
             keep = period >= n_tr
             rec_base = (period - n_tr) * M
+            check = contact_loss or keep
             for j in range(n_sub):
                 h = h_sub[j]
-                ky1 = 0.0
-                ky2 = 0.0
-                kp = 0.0
-                kx1 = 0.0
-                kx2 = 0.0
-                kvy1 = 0.0
-                kvy2 = 0.0
-                kvp = 0.0
-                kvx1 = 0.0
-                kvx2 = 0.0
-                sy1 = y1
-                sy2 = y2
-                sp = p
-                sx1 = x1
-                sx2 = x2
-                svy1 = vy1
-                svy2 = vy2
-                svp = vp
-                svx1 = vx1
-                svx2 = vx2
-                d_a = 0.0
-                dd_a = 0.0
-                F_a = 0.0
-                Fd_a = 0.0
-                el = 0.0
-                eld = 0.0
-                eldd = 0.0
-                leaves = False
-                q = 0
-                for stage in range(4):
-                    node = 0 if stage == 0 else (1 if stage < 3 else 2)
-                    q = 3 * j + node
-                    if stage != 2:  # stages 2 and 3 share the mid node
-                        el1 = a1 * sin1[r1, q] + b1 * cos1[r1, q]
-                        el2 = a2 * sin2[r2, q] + b2 * cos2[r2, q]
-                        el = el1 + el2
-                        eld = w1 * (a1 * cos1[r1, q] - b1 * sin1[r1, q]) + w2 * (a2 * cos2[r2, q] - b2 * sin2[r2, q])
-                        eldd = -(w1s * el1 + w2s * el2)
-                    k = tab[i, q, STIFFNESS]
-                    c = tab[i, q, DAMPING]
-                    d = sp + sy1 - sy2 - (tab[i, q, ERROR] + el)
-                    dd = svp + svy1 - svy2 - (tab[i, q, ERROR_RATE] + eld)
-                    db = d
-                    ddb = dd
-                    if contact_loss:
-                        db = d + (bl + tab[i, q, WEAR_ERROR])
-                        ddb = dd + tab[i, q, WEAR_ERROR_RATE]
-                        if stage == 0 and jump[j]:  # the tables jump here (pairs in contact change): which piece?
-                            new = mode_of(d, dd, db, ddb, k, c)
-                            if new != mode:
-                                mode = new
-                                if keep:
-                                    st[CONTACT_SWITCHES] += 1.0
-                    F = force(mode, k, c, d, dd, db, ddb)
-                    Ff = mu * tab[i, q, FRICTION_SHARE] * F
-                    ay1 = (-cb1 * svy1 - kb * sy1 - F) * im1
-                    ay2 = (-cb2 * svy2 - kb * sy2 + F) * im2
-                    ap = (Fs - F) * ime
-                    ax1 = (-cb1 * svx1 - kb * sx1 - Ff) * im1
-                    ax2 = (-cb2 * svx2 - kb * sx2 + Ff) * im2
-                    if stage == 0:
-                        d_a = d
-                        dd_a = dd
-                        F_a = F
-                        if keep:
-                            ddd = ap + ay1 - ay2 - (tab[i, q, ERROR_ACCELERATION] + eldd)
-                            Fd_a = force_rate(mode, k, tab[i, q, STIFFNESS_RATE], c, tab[i, q, DAMPING_RATE], d, dd,
-                                              ddd, db, ddb, ddd + tab[i, q, WEAR_ERROR_ACCELERATION])
-                            if record[j] >= 0:
-                                col = rec_base + record[j]
-                                uniform[RECORD_DEFLECTION, i, col] = d
-                                if keep_series:
-                                    uniform[RECORD_MESH_FORCE, i, col] = F
-                                    uniform[RECORD_PINION_DISPLACEMENT, i, col] = y1
-                    wgt = 1.0 if (stage == 0 or stage == 3) else 2.0
-                    ky1 += wgt * svy1
-                    ky2 += wgt * svy2
-                    kp += wgt * svp
-                    kx1 += wgt * svx1
-                    kx2 += wgt * svx2
-                    kvy1 += wgt * ay1
-                    kvy2 += wgt * ay2
-                    kvp += wgt * ap
-                    kvx1 += wgt * ax1
-                    kvx2 += wgt * ax2
-                    if stage < 3:
-                        f = 0.5 * h if stage < 2 else h
-                        sy1 = y1 + f * svy1
-                        sy2 = y2 + f * svy2
-                        sp = p + f * svp
-                        sx1 = x1 + f * svx1
-                        sx2 = x2 + f * svx2
-                        svy1 = vy1 + f * ay1
-                        svy2 = vy2 + f * ay2
-                        svp = vp + f * ap
-                        svx1 = vx1 + f * ax1
-                        svx2 = vx2 + f * ax2
-                h6 = h / 6.0
-                n_y1 = y1 + h6 * ky1
-                n_y2 = y2 + h6 * ky2
-                n_p = p + h6 * kp
-                n_x1 = x1 + h6 * kx1
-                n_x2 = x2 + h6 * kx2
-                n_vy1 = vy1 + h6 * kvy1
-                n_vy2 = vy2 + h6 * kvy2
-                n_vp = vp + h6 * kvp
-                n_vx1 = vx1 + h6 * kvx1
-                n_vx2 = vx2 + h6 * kvx2
-                if contact_loss or keep:
-                    # end of the sub-step (one-sided before a jump): q is the end node, el/eld/eldd evaluated there
-                    k = tab[i, q, STIFFNESS]
-                    c = tab[i, q, DAMPING]
-                    d_b = n_p + n_y1 - n_y2 - (tab[i, q, ERROR] + el)
-                    dd_b = n_vp + n_vy1 - n_vy2 - (tab[i, q, ERROR_RATE] + eld)
-                    db_b = d_b
-                    ddb_b = dd_b
-                    if contact_loss:
-                        db_b = d_b + (bl + tab[i, q, WEAR_ERROR])
-                        ddb_b = dd_b + tab[i, q, WEAR_ERROR_RATE]
-                        # left the piece by the end, or in between on the step's cubic interpolant (a contact
-                        # or a flight shorter than the step)?
-                        if mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode:
-                            leaves = True
-                        elif mode == DRIVE:
-                            lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-                            leaves = lo < 0.0
-                        elif mode == FREE:
-                            lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-                            if hi > 0.0 and d_a <= 0.0 and d_b <= 0.0:
-                                leaves = True
-                            db_a = d_a + (bl + tab[i, 3 * j, WEAR_ERROR])
-                            ddb_a = dd_a + tab[i, 3 * j, WEAR_ERROR_RATE]
-                            lo, hi = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
-                            if lo < 0.0 and db_a >= 0.0 and db_b >= 0.0:
-                                leaves = True
-                    if leaves:
-                        zbuf[Y1] = y1
-                        zbuf[Y2] = y2
-                        zbuf[P] = p
-                        zbuf[X1] = x1
-                        zbuf[X2] = x2
-                        zbuf[VY1] = vy1
-                        zbuf[VY2] = vy2
-                        zbuf[VP] = vp
-                        zbuf[VX1] = vx1
-                        zbuf[VX2] = vx2
-                        ztrial[Y1] = n_y1
-                        ztrial[Y2] = n_y2
-                        ztrial[P] = n_p
-                        ztrial[X1] = n_x1
-                        ztrial[X2] = n_x2
-                        ztrial[VY1] = n_vy1
-                        ztrial[VY2] = n_vy2
-                        ztrial[VP] = n_vp
-                        ztrial[VX1] = n_vx1
-                        ztrial[VX2] = n_vx2
-                        q0 = 3 * j
-                        basis = (sin1[r1, q0], cos1[r1, q0], sin2[r2, q0], cos2[r2, q0])
-                        mode = refine_substep(zbuf, ztrial, mode, tab, i, q0, h, phase_span[j], basis, pr, keep, st,
-                                              work)
-                        y1 = zbuf[Y1]
-                        y2 = zbuf[Y2]
-                        p = zbuf[P]
-                        x1 = zbuf[X1]
-                        x2 = zbuf[X2]
-                        vy1 = zbuf[VY1]
-                        vy2 = zbuf[VY2]
-                        vp = zbuf[VP]
-                        vx1 = zbuf[VX1]
-                        vx2 = zbuf[VX2]
-                        continue
-                    if keep:
-                        F_b = force(mode, k, c, d_b, dd_b, db_b, ddb_b)
-                        ap_b = (Fs - F_b) * ime
-                        ay1_b = (-cb1 * n_vy1 - kb * n_y1 - F_b) * im1
-                        ay2_b = (-cb2 * n_vy2 - kb * n_y2 + F_b) * im2
-                        ddd_b = ap_b + ay1_b - ay2_b - (tab[i, q, ERROR_ACCELERATION] + eldd)
-                        Fd_b = force_rate(mode, k, tab[i, q, STIFFNESS_RATE], c, tab[i, q, DAMPING_RATE], d_b, dd_b,
-                                          ddd_b, db_b, ddb_b, ddd_b + tab[i, q, WEAR_ERROR_ACCELERATION])
-                        # the statistics of the step: _dynamics_scalar.accumulate_piece written out, because
-                        # calling it here costs 16 % of the kernel's time (numba does not inline it as well)
-                        lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-                        if hi > st[DEFLECTION_MAX]:
-                            st[DEFLECTION_MAX] = hi
-                        if lo < st[DEFLECTION_MIN]:
-                            st[DEFLECTION_MIN] = lo
-                        hh = h * h / 12.0
-                        st[DEFLECTION_INTEGRAL] += 0.5 * h * (d_a + d_b) + hh * (dd_a - dd_b)
-                        sq_a = d_a * d_a
-                        sq_b = d_b * d_b
-                        st[DEFLECTION_SQUARE_INTEGRAL] += (0.5 * h * (sq_a + sq_b)
-                                                           + hh * 2.0 * (d_a * dd_a - d_b * dd_b))
-                        st[DEFLECTION_CUBE_INTEGRAL] += (0.5 * h * (sq_a * d_a + sq_b * d_b)
-                                                         + hh * 3.0 * (sq_a * dd_a - sq_b * dd_b))
-                        st[DEFLECTION_FOURTH_INTEGRAL] += (0.5 * h * (sq_a * sq_a + sq_b * sq_b)
-                                                           + hh * 4.0 * (sq_a * d_a * dd_a - sq_b * d_b * dd_b))
-                        if mode == BACK:
-                            st[NEGATIVE_TIME] += h
-                            st[BACK_CONTACT_TIME] += h
-                        elif hi < 0.0:
-                            st[NEGATIVE_TIME] += h
-                        elif lo < 0.0:  # a zero crossing in the piece: roots of its cubic
-                            st[NEGATIVE_TIME] += h * negative_fraction(d_a, dd_a * h, d_b, dd_b * h, lo, hi)
-                        if mode == FREE:
-                            lo = 0.0
-                            hi = 0.0
-                        else:
-                            lo, hi = hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
-                            if mode == DRIVE and lo < 0.0:
-                                lo = 0.0
-                            elif mode == BACK and hi > 0.0:
-                                hi = 0.0
-                            st[FORCE_INTEGRAL] += 0.5 * h * (F_a + F_b) + hh * (Fd_a - Fd_b)
-                            st[FORCE_SQUARE_INTEGRAL] += (0.5 * h * (F_a * F_a + F_b * F_b)
-                                                          + hh * 2.0 * (F_a * Fd_a - F_b * Fd_b))
-                        if hi > st[FORCE_MAX]:
-                            st[FORCE_MAX] = hi
-                        if lo < st[FORCE_MIN]:
-                            st[FORCE_MIN] = lo
-                        lo, hi = hermite_extrema(y1, vy1, n_y1, n_vy1, h)
-                        ay = hi if hi > -lo else -lo
-                        if ay > st[PINION_ABS_MAX]:
-                            st[PINION_ABS_MAX] = ay
-                        st[PINION_SQUARE_INTEGRAL] += (0.5 * h * (y1 * y1 + n_y1 * n_y1)
-                                                       + hh * 2.0 * (y1 * vy1 - n_y1 * n_vy1))
-                        st[PINION_X_SQUARE_INTEGRAL] += (0.5 * h * (x1 * x1 + n_x1 * n_x1)
-                                                         + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1))
-                        lo, hi = hermite_extrema(p, vp, n_p, n_vp, h)
-                        if hi > st[TRANSMISSION_ERROR_MAX]:
-                            st[TRANSMISSION_ERROR_MAX] = hi
-                        if lo < st[TRANSMISSION_ERROR_MIN]:
-                            st[TRANSMISSION_ERROR_MIN] = lo
-                y1 = n_y1
-                y2 = n_y2
-                p = n_p
-                x1 = n_x1
-                x2 = n_x2
-                vy1 = n_vy1
-                vy2 = n_vy2
-                vp = n_vp
-                vx1 = n_vx1
-                vx2 = n_vx2
-        st[DEFLECTION_ABS_MAX] = st[DEFLECTION_MAX] if st[DEFLECTION_MAX] > -st[DEFLECTION_MIN] else -st[DEFLECTION_MIN]
-        for m in range(N_STATS):
-            stats[i, m] = st[m]
+                q0 = 3 * j
+                # the long-period basis at the three nodes (the same for every sample)
+                basis0 = (sin1[r1, q0], cos1[r1, q0], sin2[r2, q0], cos2[r2, q0])
+                basis1 = (sin1[r1, q0 + 1], cos1[r1, q0 + 1], sin2[r2, q0 + 1], cos2[r2, q0 + 1])
+                basis2 = (sin1[r1, q0 + 2], cos1[r1, q0 + 2], sin2[r2, q0 + 2], cos2[r2, q0 + 2])
+                _first_stage(W, tl, pl, q0, basis0, w1, w2, h, nl, contact_loss, jump[j], keep)
+                _stage(W, tl, pl, q0 + 1, basis1, w1, w2, 2.0, 0.5 * h, h, nl, False)
+                _stage(W, tl, pl, q0 + 1, basis1, w1, w2, 2.0, h, h, nl, False)
+                _stage(W, tl, pl, q0 + 2, basis2, w1, w2, 1.0, 0.0, h, nl, True)
+                if keep and record[j] >= 0:
+                    col = rec_base + record[j]
+                    for l in range(LANES):
+                        i = b * LANES + l
+                        if i < n:
+                            uniform[RECORD_DEFLECTION, i, col] = W[(_REC + RECORD_DEFLECTION) * LANES + l]
+                            if keep_series:
+                                uniform[RECORD_MESH_FORCE, i, col] = W[(_REC + RECORD_MESH_FORCE) * LANES + l]
+                                uniform[RECORD_PINION_DISPLACEMENT, i, col] = W[(_REC + RECORD_PINION_DISPLACEMENT)
+                                                                                * LANES + l]
+                if not check:
+                    for m in range(N_STATE * LANES):
+                        W[_Z * LANES + m] = W[_T * LANES + m]
+                    continue
+                _end_of_step(W, tl, pl, q0, basis2, w1, w2, h, nl, contact_loss, keep)
+                for l in range(LANES):
+                    if W[_LEAVES * LANES + l] != 0.0:
+                        # this lane leaves its piece in the sub-step: redo the sub-step piece by piece (scalar code)
+                        i = min(b * LANES + l, n - 1)
+                        for m in range(N_STATE):
+                            zbuf[m] = W[(_Z + m) * LANES + l]
+                            ztrial[m] = W[(_T + m) * LANES + l]
+                        for m in range(N_STATS):
+                            st[m] = W[(_ST + m) * LANES + l]
+                        mode = refine_substep(zbuf, ztrial, int(W[_MODE * LANES + l]), tab, i, q0, h, phase_span[j],
+                                              basis0, par[i], keep, st, work)
+                        W[_MODE * LANES + l] = mode
+                        for m in range(N_STATE):
+                            W[(_Z + m) * LANES + l] = zbuf[m]
+                        for m in range(N_STATS):
+                            W[(_ST + m) * LANES + l] = st[m]
+                    elif keep and W[_CROSSES * LANES + l] != 0.0:  # a zero crossing in the step: roots of its cubic
+                        r = (_ST + NEGATIVE_TIME) * LANES + l
+                        W[r] += h * negative_fraction(W[_CROSS_D0 * LANES + l], W[_CROSS_M0 * LANES + l],
+                                                      W[_CROSS_D1 * LANES + l], W[_CROSS_M1 * LANES + l],
+                                                      W[_CROSS_LO * LANES + l], W[_CROSS_HI * LANES + l])
+        for l in range(LANES):
+            i = b * LANES + l
+            if i < n:
+                hi = W[(_ST + DEFLECTION_MAX) * LANES + l]
+                lo = W[(_ST + DEFLECTION_MIN) * LANES + l]
+                W[(_ST + DEFLECTION_ABS_MAX) * LANES + l] = hi if hi > -lo else -lo
+                for m in range(N_STATS):
+                    stats[i, m] = W[(_ST + m) * LANES + l]
 
 
-__all__ = ["simulate_kernel"]
+__all__ = ["simulate_kernel", "lane_blocks", "LANES"]

@@ -195,7 +195,7 @@ def negative_fraction(d0: float, m0: float, d1: float, m1: float, lo: float, hi:
 
 
 @inline_jitable
-def force(mode: int, k: float, c: float, d: float, dd: float, db: float, ddb: float) -> float:
+def force(mode: float, k: float, c: float, d: float, dd: float, db: float, ddb: float) -> float:
     """Mesh force [N] of the piece ``mode`` at deflection ``d``, rate ``dd`` (back flank: ``db``, ``ddb``)."""
     if mode == DRIVE or mode == LINEAR:
         return k * d + c * dd
@@ -205,7 +205,7 @@ def force(mode: int, k: float, c: float, d: float, dd: float, db: float, ddb: fl
 
 
 @inline_jitable
-def force_rate(mode: int, k: float, kd: float, c: float, cd: float, d: float, dd: float, ddd: float, db: float,
+def force_rate(mode: float, k: float, kd: float, c: float, cd: float, d: float, dd: float, ddd: float, db: float,
                ddb: float, dddb: float) -> float:
     """Time derivative of :func:`force` on the piece ``mode`` [N/s] (k and c vary in time too)."""
     if mode == DRIVE or mode == LINEAR:

@@ -383,15 +383,17 @@ def simulate(
     from ._dynamics_numpy import simulate_numpy
 
     integrate: Callable[..., None] = simulate_numpy
+    lanes: tuple[NDArray[np.float64], ...] = args[:1]
     if backend != "numpy":
         try:
-            from ._dynamics_kernel import simulate_kernel
-
-            integrate = simulate_kernel
+            from ._dynamics_kernel import lane_blocks, simulate_kernel
         except ImportError:
             if backend == "numba":
                 raise
-    integrate(*args)
+        else:  # the kernel takes the tables and parameters also as lane blocks
+            integrate = simulate_kernel
+            lanes = (args[0], lane_blocks(args[0]), lane_blocks(args[9]))
+    integrate(*lanes, *args[1:])
     time = (transient_meshes + np.arange(n_time) / M) / fm
     return DynamicResponse(
         time=time,
