@@ -6,10 +6,11 @@ the statistics of a piece and the refinement of a sub-step at the switching inst
 contact-loss force law are the shared scalar functions of :mod:`._dynamics_scalar` and
 :mod:`._dynamics_events`, compiled here.
 
-The common step of a sub-step is integrated for a block of samples at once, structure of arrays: each
-RK4 stage is one loop over the block's lanes (vectorised by LLVM), each lane with the force law of
-its own piece; the lanes' arithmetic is that of the numpy path, operation for operation, so the two
-agree to the last bit. With contact loss it is checked at its end and on the cubic interpolant of the deflection between
+The common step of a sub-step is integrated for a block of LANES samples at once, structure of
+arrays: each RK4 stage is one loop over the block's lanes, written in the kernel itself (vectorised
+by LLVM across the lanes; separate or inlined functions cost call overhead or much compile time),
+each lane with the force law of its own piece and the arithmetic of the numpy path in its order.
+With contact loss the step is checked at its end and on the cubic interpolant of the deflection between
 its ends (a contact or a flight shorter than the step); only a sub-step that leaves its piece is
 handed to :func:`refine_substep`, which redoes it piece by piece. The step grid is the same for
 every sample. (Checking the RK4 stages too found no switch more on 200 main-study samples and made
@@ -97,7 +98,7 @@ from ._dynamics_layout import (
     Y2,
     P,
 )
-from ._dynamics_scalar import force, force_rate, hermite_extrema, inline_jitable, jitable, mode_of, negative_fraction
+from ._dynamics_scalar import force, force_rate, hermite_extrema, inline_jitable, mode_of, negative_fraction
 
 
 def _invalidate_stale_cache() -> None:
@@ -198,278 +199,6 @@ def _node_values(tl: Array, t: int) -> tuple[float, ...]:
             tl[t + WEAR_ERROR_RATE * LANES], tl[t + WEAR_ERROR_ACCELERATION * LANES])
 
 
-@inline_jitable
-def _first_stage(W: Array, tl: Array, pl: Array, q: int, basis: tuple[float, float, float, float], w1: float,
-                 w2: float, h: float, nl: int, contact_loss: bool, jumps: bool, keep: bool) -> None:
-    """RK4 stage 1 of every lane at the start node ``q``: the piece after a jump of the tables, the values at the
-    sub-step start (and the record), the first derivative into the sum and the state of stage 2."""
-    S1, C1, S2, C2 = basis
-    for l in range(nl):
-        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
-        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
-        y1 = W[(_Z + Y1) * LANES + l]
-        y2 = W[(_Z + Y2) * LANES + l]
-        p = W[(_Z + P) * LANES + l]
-        x1 = W[(_Z + X1) * LANES + l]
-        x2 = W[(_Z + X2) * LANES + l]
-        vy1 = W[(_Z + VY1) * LANES + l]
-        vy2 = W[(_Z + VY2) * LANES + l]
-        vp = W[(_Z + VP) * LANES + l]
-        vx1 = W[(_Z + VX1) * LANES + l]
-        vx2 = W[(_Z + VX2) * LANES + l]
-        mode = W[_MODE * LANES + l]
-        switches = W[(_ST + CONTACT_SWITCHES) * LANES + l]
-        el, eld, eldd = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
-        d, dd, db, ddb = _deflections(p, y1, y2, vp, vy1, vy2, e, ed, el, eld, bl, ew, ewd)
-        if contact_loss and jumps:  # the tables jump here (pairs in contact change): which piece?
-            new = mode_of(d, dd, db, ddb, k, c)
-            if new != mode:
-                mode = new
-                if keep:
-                    switches += 1.0
-        F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1, cb2, Fs, im1, im2, ime,
-                                                   y1, y2, x1, x2, vy1, vy2, vx1, vx2)
-        W[_MODE * LANES + l] = mode
-        W[(_ST + CONTACT_SWITCHES) * LANES + l] = switches
-        W[_D_A * LANES + l] = d
-        W[_DD_A * LANES + l] = dd
-        W[_F_A * LANES + l] = F
-        if keep:
-            ddd = ap + ay1 - ay2 - (edd + eldd)
-            W[_FD_A * LANES + l] = force_rate(mode, k, kd, c, cd, d, dd, ddd, db, ddb, ddd + ewdd)
-            W[(_REC + RECORD_DEFLECTION) * LANES + l] = d
-            W[(_REC + RECORD_MESH_FORCE) * LANES + l] = F
-            W[(_REC + RECORD_PINION_DISPLACEMENT) * LANES + l] = y1
-        W[(_K + Y1) * LANES + l] = 0.0 + 1.0 * vy1
-        W[(_K + Y2) * LANES + l] = 0.0 + 1.0 * vy2
-        W[(_K + P) * LANES + l] = 0.0 + 1.0 * vp
-        W[(_K + X1) * LANES + l] = 0.0 + 1.0 * vx1
-        W[(_K + X2) * LANES + l] = 0.0 + 1.0 * vx2
-        W[(_K + VY1) * LANES + l] = 0.0 + 1.0 * ay1
-        W[(_K + VY2) * LANES + l] = 0.0 + 1.0 * ay2
-        W[(_K + VP) * LANES + l] = 0.0 + 1.0 * ap
-        W[(_K + VX1) * LANES + l] = 0.0 + 1.0 * ax1
-        W[(_K + VX2) * LANES + l] = 0.0 + 1.0 * ax2
-        f = 0.5 * h
-        W[(_S + Y1) * LANES + l] = y1 + f * vy1
-        W[(_S + Y2) * LANES + l] = y2 + f * vy2
-        W[(_S + P) * LANES + l] = p + f * vp
-        W[(_S + X1) * LANES + l] = x1 + f * vx1
-        W[(_S + X2) * LANES + l] = x2 + f * vx2
-        W[(_S + VY1) * LANES + l] = vy1 + f * ay1
-        W[(_S + VY2) * LANES + l] = vy2 + f * ay2
-        W[(_S + VP) * LANES + l] = vp + f * ap
-        W[(_S + VX1) * LANES + l] = vx1 + f * ax1
-        W[(_S + VX2) * LANES + l] = vx2 + f * ax2
-
-
-@inline_jitable
-def _stage(W: Array, tl: Array, pl: Array, q: int, basis: tuple[float, float, float, float], w1: float, w2: float,
-           weight: float, f: float, h: float, nl: int, last: bool) -> None:
-    """RK4 stage 2, 3 or 4 of every lane at node ``q``: its derivative (times ``weight``) into the sum, then the
-    state of the next stage (``f`` times the derivative from the start), or after the last stage the step's end
-    state (into the trial rows)."""
-    S1, C1, S2, C2 = basis
-    for l in range(nl):
-        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
-        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
-        sy1 = W[(_S + Y1) * LANES + l]
-        sy2 = W[(_S + Y2) * LANES + l]
-        sp = W[(_S + P) * LANES + l]
-        sx1 = W[(_S + X1) * LANES + l]
-        sx2 = W[(_S + X2) * LANES + l]
-        svy1 = W[(_S + VY1) * LANES + l]
-        svy2 = W[(_S + VY2) * LANES + l]
-        svp = W[(_S + VP) * LANES + l]
-        svx1 = W[(_S + VX1) * LANES + l]
-        svx2 = W[(_S + VX2) * LANES + l]
-        mode = W[_MODE * LANES + l]
-        el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
-        d, dd, db, ddb = _deflections(sp, sy1, sy2, svp, svy1, svy2, e, ed, el, eld, bl, ew, ewd)
-        F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1, cb2, Fs, im1, im2, ime,
-                                                   sy1, sy2, sx1, sx2, svy1, svy2, svx1, svx2)
-        ky1 = W[(_K + Y1) * LANES + l] + weight * svy1
-        ky2 = W[(_K + Y2) * LANES + l] + weight * svy2
-        kp = W[(_K + P) * LANES + l] + weight * svp
-        kx1 = W[(_K + X1) * LANES + l] + weight * svx1
-        kx2 = W[(_K + X2) * LANES + l] + weight * svx2
-        kvy1 = W[(_K + VY1) * LANES + l] + weight * ay1
-        kvy2 = W[(_K + VY2) * LANES + l] + weight * ay2
-        kvp = W[(_K + VP) * LANES + l] + weight * ap
-        kvx1 = W[(_K + VX1) * LANES + l] + weight * ax1
-        kvx2 = W[(_K + VX2) * LANES + l] + weight * ax2
-        y1 = W[(_Z + Y1) * LANES + l]
-        y2 = W[(_Z + Y2) * LANES + l]
-        p = W[(_Z + P) * LANES + l]
-        x1 = W[(_Z + X1) * LANES + l]
-        x2 = W[(_Z + X2) * LANES + l]
-        vy1 = W[(_Z + VY1) * LANES + l]
-        vy2 = W[(_Z + VY2) * LANES + l]
-        vp = W[(_Z + VP) * LANES + l]
-        vx1 = W[(_Z + VX1) * LANES + l]
-        vx2 = W[(_Z + VX2) * LANES + l]
-        if last:
-            h6 = h / 6.0
-            W[(_T + Y1) * LANES + l] = y1 + h6 * ky1
-            W[(_T + Y2) * LANES + l] = y2 + h6 * ky2
-            W[(_T + P) * LANES + l] = p + h6 * kp
-            W[(_T + X1) * LANES + l] = x1 + h6 * kx1
-            W[(_T + X2) * LANES + l] = x2 + h6 * kx2
-            W[(_T + VY1) * LANES + l] = vy1 + h6 * kvy1
-            W[(_T + VY2) * LANES + l] = vy2 + h6 * kvy2
-            W[(_T + VP) * LANES + l] = vp + h6 * kvp
-            W[(_T + VX1) * LANES + l] = vx1 + h6 * kvx1
-            W[(_T + VX2) * LANES + l] = vx2 + h6 * kvx2
-        else:
-            W[(_K + Y1) * LANES + l] = ky1
-            W[(_K + Y2) * LANES + l] = ky2
-            W[(_K + P) * LANES + l] = kp
-            W[(_K + X1) * LANES + l] = kx1
-            W[(_K + X2) * LANES + l] = kx2
-            W[(_K + VY1) * LANES + l] = kvy1
-            W[(_K + VY2) * LANES + l] = kvy2
-            W[(_K + VP) * LANES + l] = kvp
-            W[(_K + VX1) * LANES + l] = kvx1
-            W[(_K + VX2) * LANES + l] = kvx2
-            W[(_S + Y1) * LANES + l] = y1 + f * svy1
-            W[(_S + Y2) * LANES + l] = y2 + f * svy2
-            W[(_S + P) * LANES + l] = p + f * svp
-            W[(_S + X1) * LANES + l] = x1 + f * svx1
-            W[(_S + X2) * LANES + l] = x2 + f * svx2
-            W[(_S + VY1) * LANES + l] = vy1 + f * ay1
-            W[(_S + VY2) * LANES + l] = vy2 + f * ay2
-            W[(_S + VP) * LANES + l] = vp + f * ap
-            W[(_S + VX1) * LANES + l] = vx1 + f * ax1
-            W[(_S + VX2) * LANES + l] = vx2 + f * ax2
-
-
-@inline_jitable
-def _end_of_step(W: Array, tl: Array, pl: Array, q0: int, basis: tuple[float, float, float, float], w1: float,
-                 w2: float, h: float, nl: int, contact_loss: bool, keep: bool) -> None:
-    """After the common step of every lane: whether it left its piece (at the end, or in between on the step's
-    cubic interpolant), the statistics of the step for the lanes that did not, and their new state."""
-    S1, C1, S2, C2 = basis
-    q = q0 + 2  # the end node: the values below are one-sided there, before a jump
-    for l in range(nl):
-        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
-        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
-        ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
-        ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
-        y1 = W[(_Z + Y1) * LANES + l]
-        p = W[(_Z + P) * LANES + l]
-        x1 = W[(_Z + X1) * LANES + l]
-        vy1 = W[(_Z + VY1) * LANES + l]
-        vp = W[(_Z + VP) * LANES + l]
-        vx1 = W[(_Z + VX1) * LANES + l]
-        n_y1 = W[(_T + Y1) * LANES + l]
-        n_y2 = W[(_T + Y2) * LANES + l]
-        n_p = W[(_T + P) * LANES + l]
-        n_x1 = W[(_T + X1) * LANES + l]
-        n_vy1 = W[(_T + VY1) * LANES + l]
-        n_vy2 = W[(_T + VY2) * LANES + l]
-        n_vp = W[(_T + VP) * LANES + l]
-        n_vx1 = W[(_T + VX1) * LANES + l]
-        mode = W[_MODE * LANES + l]
-        d_a = W[_D_A * LANES + l]
-        dd_a = W[_DD_A * LANES + l]
-        el, eld, eldd = _long_period_error(a1, b1, a2,
-                                           b2, S1, C1, S2, C2, w1, w2)
-        d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl, ew, ewd)
-        leaves = False
-        if contact_loss:
-            # left the piece by the end, or in between on the step's cubic interpolant (a contact or a flight
-            # shorter than the step)?
-            lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-            db_a = d_a + (bl + ew0)
-            ddb_a = dd_a + ewd0
-            lo_b, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
-            if mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode:
-                leaves = True
-            elif mode == DRIVE:
-                leaves = lo < 0.0
-            elif mode == FREE:
-                leaves = (hi > 0.0 and d_a <= 0.0 and d_b <= 0.0) or (lo_b < 0.0 and db_a >= 0.0 and db_b >= 0.0)
-        crosses = False
-        if keep:
-            ok = not leaves
-            F_a = W[_F_A * LANES + l]
-            Fd_a = W[_FD_A * LANES + l]
-            F_b = force(mode, k, c, d_b, dd_b, db_b, ddb_b)
-            ap_b = (Fs - F_b) * ime
-            ay1_b = (-cb1 * n_vy1 - kb * n_y1 - F_b) * im1
-            ay2_b = (-cb2 * n_vy2 - kb * n_y2 + F_b) * im2
-            ddd_b = ap_b + ay1_b - ay2_b - (edd + eldd)
-            Fd_b = force_rate(mode, k, kd, c, cd, d_b, dd_b, ddd_b, db_b, ddb_b, ddd_b + ewdd)
-            # the statistics of the step: _dynamics_scalar.accumulate_piece written out for the lanes that stay
-            # in their piece (the others are accumulated by the refinement)
-            lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-            r = (_ST + DEFLECTION_MAX) * LANES + l
-            W[r] = hi if (ok and hi > W[r]) else W[r]
-            r = (_ST + DEFLECTION_MIN) * LANES + l
-            W[r] = lo if (ok and lo < W[r]) else W[r]
-            hh = h * h / 12.0
-            r = (_ST + DEFLECTION_INTEGRAL) * LANES + l
-            W[r] = W[r] + (0.5 * h * (d_a + d_b) + hh * (dd_a - dd_b)) if ok else W[r]
-            sq_a = d_a * d_a
-            sq_b = d_b * d_b
-            r = (_ST + DEFLECTION_SQUARE_INTEGRAL) * LANES + l
-            W[r] = W[r] + (0.5 * h * (sq_a + sq_b) + hh * 2.0 * (d_a * dd_a - d_b * dd_b)) if ok else W[r]
-            r = (_ST + DEFLECTION_CUBE_INTEGRAL) * LANES + l
-            W[r] = (W[r] + (0.5 * h * (sq_a * d_a + sq_b * d_b) + hh * 3.0 * (sq_a * dd_a - sq_b * dd_b))
-                    if ok else W[r])
-            r = (_ST + DEFLECTION_FOURTH_INTEGRAL) * LANES + l
-            W[r] = (W[r] + (0.5 * h * (sq_a * sq_a + sq_b * sq_b) + hh * 4.0 * (sq_a * d_a * dd_a - sq_b * d_b * dd_b))
-                    if ok else W[r])
-            back = mode == BACK
-            r = (_ST + NEGATIVE_TIME) * LANES + l
-            W[r] = W[r] + h if (ok and (back or hi < 0.0)) else W[r]
-            r = (_ST + BACK_CONTACT_TIME) * LANES + l
-            W[r] = W[r] + h if (ok and back) else W[r]
-            crosses = ok and not back and not (hi < 0.0) and lo < 0.0  # roots of the cubic, after the loops
-            W[_CROSS_D0 * LANES + l] = d_a
-            W[_CROSS_M0 * LANES + l] = dd_a * h
-            W[_CROSS_D1 * LANES + l] = d_b
-            W[_CROSS_M1 * LANES + l] = dd_b * h
-            W[_CROSS_LO * LANES + l] = lo
-            W[_CROSS_HI * LANES + l] = hi
-            free = mode == FREE
-            lo, hi = hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
-            if free:
-                lo = 0.0
-                hi = 0.0
-            elif mode == DRIVE and lo < 0.0:
-                lo = 0.0
-            elif back and hi > 0.0:
-                hi = 0.0
-            on = ok and not free
-            r = (_ST + FORCE_INTEGRAL) * LANES + l
-            W[r] = W[r] + (0.5 * h * (F_a + F_b) + hh * (Fd_a - Fd_b)) if on else W[r]
-            r = (_ST + FORCE_SQUARE_INTEGRAL) * LANES + l
-            W[r] = W[r] + (0.5 * h * (F_a * F_a + F_b * F_b) + hh * 2.0 * (F_a * Fd_a - F_b * Fd_b)) if on else W[r]
-            r = (_ST + FORCE_MAX) * LANES + l
-            W[r] = hi if (ok and hi > W[r]) else W[r]
-            r = (_ST + FORCE_MIN) * LANES + l
-            W[r] = lo if (ok and lo < W[r]) else W[r]
-            lo, hi = hermite_extrema(y1, vy1, n_y1, n_vy1, h)
-            ay = hi if hi > -lo else -lo
-            r = (_ST + PINION_ABS_MAX) * LANES + l
-            W[r] = ay if (ok and ay > W[r]) else W[r]
-            r = (_ST + PINION_SQUARE_INTEGRAL) * LANES + l
-            W[r] = W[r] + (0.5 * h * (y1 * y1 + n_y1 * n_y1) + hh * 2.0 * (y1 * vy1 - n_y1 * n_vy1)) if ok else W[r]
-            r = (_ST + PINION_X_SQUARE_INTEGRAL) * LANES + l
-            W[r] = W[r] + (0.5 * h * (x1 * x1 + n_x1 * n_x1) + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1)) if ok else W[r]
-            lo, hi = hermite_extrema(p, vp, n_p, n_vp, h)
-            r = (_ST + TRANSMISSION_ERROR_MAX) * LANES + l
-            W[r] = hi if (ok and hi > W[r]) else W[r]
-            r = (_ST + TRANSMISSION_ERROR_MIN) * LANES + l
-            W[r] = lo if (ok and lo < W[r]) else W[r]
-        W[_LEAVES * LANES + l] = 1.0 if leaves else 0.0
-        W[_CROSSES * LANES + l] = 1.0 if crosses else 0.0
-        if not leaves:
-            for m in range(N_STATE):
-                W[(_Z + m) * LANES + l] = W[(_T + m) * LANES + l]
-
-
 def lane_blocks(array: Array) -> Array:
     """(n, ...) per-sample rows as ceil(n / LANES) lane blocks, each the C-order flattening of (..., LANES), the
     last block padded with copies of the last sample (integrated alongside, never stored)."""
@@ -533,10 +262,190 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                 basis0 = (sin1[r1, q0], cos1[r1, q0], sin2[r2, q0], cos2[r2, q0])
                 basis1 = (sin1[r1, q0 + 1], cos1[r1, q0 + 1], sin2[r2, q0 + 1], cos2[r2, q0 + 1])
                 basis2 = (sin1[r1, q0 + 2], cos1[r1, q0 + 2], sin2[r2, q0 + 2], cos2[r2, q0 + 2])
-                _first_stage(W, tl, pl, q0, basis0, w1, w2, h, nl, contact_loss, jump[j], keep)
-                _stage(W, tl, pl, q0 + 1, basis1, w1, w2, 2.0, 0.5 * h, h, nl, False)
-                _stage(W, tl, pl, q0 + 1, basis1, w1, w2, 2.0, h, h, nl, False)
-                _stage(W, tl, pl, q0 + 2, basis2, w1, w2, 1.0, 0.0, h, nl, True)
+                # RK4 stage 1 of every lane at the start node: the piece after a jump of the tables, the values
+                # at the sub-step start (and the record), the first derivative and the state of stage 2
+                q = q0
+                S1, C1, S2, C2 = basis0
+                for l in range(nl):
+                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                    k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                    y1 = W[(_Z + Y1) * LANES + l]
+                    y2 = W[(_Z + Y2) * LANES + l]
+                    p = W[(_Z + P) * LANES + l]
+                    x1 = W[(_Z + X1) * LANES + l]
+                    x2 = W[(_Z + X2) * LANES + l]
+                    vy1 = W[(_Z + VY1) * LANES + l]
+                    vy2 = W[(_Z + VY2) * LANES + l]
+                    vp = W[(_Z + VP) * LANES + l]
+                    vx1 = W[(_Z + VX1) * LANES + l]
+                    vx2 = W[(_Z + VX2) * LANES + l]
+                    mode = W[_MODE * LANES + l]
+                    switches = W[(_ST + CONTACT_SWITCHES) * LANES + l]
+                    el, eld, eldd = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
+                    d, dd, db, ddb = _deflections(p, y1, y2, vp, vy1, vy2, e, ed, el, eld, bl, ew, ewd)
+                    if contact_loss and jump[j]:  # the tables jump here (pairs in contact change): which piece?
+                        new = mode_of(d, dd, db, ddb, k, c)
+                        if new != mode:
+                            mode = new
+                            if keep:
+                                switches += 1.0
+                    F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1, cb2, Fs,
+                                                               im1, im2, ime,
+                                                               y1, y2, x1, x2, vy1, vy2, vx1, vx2)
+                    W[_MODE * LANES + l] = mode
+                    W[(_ST + CONTACT_SWITCHES) * LANES + l] = switches
+                    W[_D_A * LANES + l] = d
+                    W[_DD_A * LANES + l] = dd
+                    W[_F_A * LANES + l] = F
+                    if keep:
+                        ddd = ap + ay1 - ay2 - (edd + eldd)
+                        W[_FD_A * LANES + l] = force_rate(mode, k, kd, c, cd, d, dd, ddd, db, ddb, ddd + ewdd)
+                        W[(_REC + RECORD_DEFLECTION) * LANES + l] = d
+                        W[(_REC + RECORD_MESH_FORCE) * LANES + l] = F
+                        W[(_REC + RECORD_PINION_DISPLACEMENT) * LANES + l] = y1
+                    W[(_K + Y1) * LANES + l] = 0.0 + 1.0 * vy1
+                    W[(_K + Y2) * LANES + l] = 0.0 + 1.0 * vy2
+                    W[(_K + P) * LANES + l] = 0.0 + 1.0 * vp
+                    W[(_K + X1) * LANES + l] = 0.0 + 1.0 * vx1
+                    W[(_K + X2) * LANES + l] = 0.0 + 1.0 * vx2
+                    W[(_K + VY1) * LANES + l] = 0.0 + 1.0 * ay1
+                    W[(_K + VY2) * LANES + l] = 0.0 + 1.0 * ay2
+                    W[(_K + VP) * LANES + l] = 0.0 + 1.0 * ap
+                    W[(_K + VX1) * LANES + l] = 0.0 + 1.0 * ax1
+                    W[(_K + VX2) * LANES + l] = 0.0 + 1.0 * ax2
+                    f = 0.5 * h
+                    W[(_S + Y1) * LANES + l] = y1 + f * vy1
+                    W[(_S + Y2) * LANES + l] = y2 + f * vy2
+                    W[(_S + P) * LANES + l] = p + f * vp
+                    W[(_S + X1) * LANES + l] = x1 + f * vx1
+                    W[(_S + X2) * LANES + l] = x2 + f * vx2
+                    W[(_S + VY1) * LANES + l] = vy1 + f * ay1
+                    W[(_S + VY2) * LANES + l] = vy2 + f * ay2
+                    W[(_S + VP) * LANES + l] = vp + f * ap
+                    W[(_S + VX1) * LANES + l] = vx1 + f * ax1
+                    W[(_S + VX2) * LANES + l] = vx2 + f * ax2
+                for stage in range(2):
+                    # RK4 stages 2 and 3 at the mid node: the derivative into the weighted sum, then the state
+                    # of the next stage
+                    q = q0 + 1
+                    basis = basis1
+                    weight = 2.0
+                    f = 0.5 * h if stage == 0 else h
+                    S1, C1, S2, C2 = basis
+                    for l in range(nl):
+                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                        sy1 = W[(_S + Y1) * LANES + l]
+                        sy2 = W[(_S + Y2) * LANES + l]
+                        sp = W[(_S + P) * LANES + l]
+                        sx1 = W[(_S + X1) * LANES + l]
+                        sx2 = W[(_S + X2) * LANES + l]
+                        svy1 = W[(_S + VY1) * LANES + l]
+                        svy2 = W[(_S + VY2) * LANES + l]
+                        svp = W[(_S + VP) * LANES + l]
+                        svx1 = W[(_S + VX1) * LANES + l]
+                        svx2 = W[(_S + VX2) * LANES + l]
+                        mode = W[_MODE * LANES + l]
+                        el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
+                        d, dd, db, ddb = _deflections(sp, sy1, sy2, svp, svy1, svy2, e, ed, el, eld, bl, ew, ewd)
+                        F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1,
+                                                                   cb2, Fs, im1, im2, ime,
+                                                                   sy1, sy2, sx1, sx2, svy1, svy2, svx1, svx2)
+                        ky1 = W[(_K + Y1) * LANES + l] + weight * svy1
+                        ky2 = W[(_K + Y2) * LANES + l] + weight * svy2
+                        kp = W[(_K + P) * LANES + l] + weight * svp
+                        kx1 = W[(_K + X1) * LANES + l] + weight * svx1
+                        kx2 = W[(_K + X2) * LANES + l] + weight * svx2
+                        kvy1 = W[(_K + VY1) * LANES + l] + weight * ay1
+                        kvy2 = W[(_K + VY2) * LANES + l] + weight * ay2
+                        kvp = W[(_K + VP) * LANES + l] + weight * ap
+                        kvx1 = W[(_K + VX1) * LANES + l] + weight * ax1
+                        kvx2 = W[(_K + VX2) * LANES + l] + weight * ax2
+                        y1 = W[(_Z + Y1) * LANES + l]
+                        y2 = W[(_Z + Y2) * LANES + l]
+                        p = W[(_Z + P) * LANES + l]
+                        x1 = W[(_Z + X1) * LANES + l]
+                        x2 = W[(_Z + X2) * LANES + l]
+                        vy1 = W[(_Z + VY1) * LANES + l]
+                        vy2 = W[(_Z + VY2) * LANES + l]
+                        vp = W[(_Z + VP) * LANES + l]
+                        vx1 = W[(_Z + VX1) * LANES + l]
+                        vx2 = W[(_Z + VX2) * LANES + l]
+                        W[(_K + Y1) * LANES + l] = ky1
+                        W[(_K + Y2) * LANES + l] = ky2
+                        W[(_K + P) * LANES + l] = kp
+                        W[(_K + X1) * LANES + l] = kx1
+                        W[(_K + X2) * LANES + l] = kx2
+                        W[(_K + VY1) * LANES + l] = kvy1
+                        W[(_K + VY2) * LANES + l] = kvy2
+                        W[(_K + VP) * LANES + l] = kvp
+                        W[(_K + VX1) * LANES + l] = kvx1
+                        W[(_K + VX2) * LANES + l] = kvx2
+                        W[(_S + Y1) * LANES + l] = y1 + f * svy1
+                        W[(_S + Y2) * LANES + l] = y2 + f * svy2
+                        W[(_S + P) * LANES + l] = p + f * svp
+                        W[(_S + X1) * LANES + l] = x1 + f * svx1
+                        W[(_S + X2) * LANES + l] = x2 + f * svx2
+                        W[(_S + VY1) * LANES + l] = vy1 + f * ay1
+                        W[(_S + VY2) * LANES + l] = vy2 + f * ay2
+                        W[(_S + VP) * LANES + l] = vp + f * ap
+                        W[(_S + VX1) * LANES + l] = vx1 + f * ax1
+                        W[(_S + VX2) * LANES + l] = vx2 + f * ax2
+                # RK4 stage 4 at the end node, and the step's end state (trial rows)
+                q = q0 + 2
+                basis = basis2
+                weight = 1.0
+                S1, C1, S2, C2 = basis
+                for l in range(nl):
+                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                    k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                    sy1 = W[(_S + Y1) * LANES + l]
+                    sy2 = W[(_S + Y2) * LANES + l]
+                    sp = W[(_S + P) * LANES + l]
+                    sx1 = W[(_S + X1) * LANES + l]
+                    sx2 = W[(_S + X2) * LANES + l]
+                    svy1 = W[(_S + VY1) * LANES + l]
+                    svy2 = W[(_S + VY2) * LANES + l]
+                    svp = W[(_S + VP) * LANES + l]
+                    svx1 = W[(_S + VX1) * LANES + l]
+                    svx2 = W[(_S + VX2) * LANES + l]
+                    mode = W[_MODE * LANES + l]
+                    el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
+                    d, dd, db, ddb = _deflections(sp, sy1, sy2, svp, svy1, svy2, e, ed, el, eld, bl, ew, ewd)
+                    F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1, cb2, Fs,
+                                                               im1, im2, ime,
+                                                               sy1, sy2, sx1, sx2, svy1, svy2, svx1, svx2)
+                    ky1 = W[(_K + Y1) * LANES + l] + weight * svy1
+                    ky2 = W[(_K + Y2) * LANES + l] + weight * svy2
+                    kp = W[(_K + P) * LANES + l] + weight * svp
+                    kx1 = W[(_K + X1) * LANES + l] + weight * svx1
+                    kx2 = W[(_K + X2) * LANES + l] + weight * svx2
+                    kvy1 = W[(_K + VY1) * LANES + l] + weight * ay1
+                    kvy2 = W[(_K + VY2) * LANES + l] + weight * ay2
+                    kvp = W[(_K + VP) * LANES + l] + weight * ap
+                    kvx1 = W[(_K + VX1) * LANES + l] + weight * ax1
+                    kvx2 = W[(_K + VX2) * LANES + l] + weight * ax2
+                    y1 = W[(_Z + Y1) * LANES + l]
+                    y2 = W[(_Z + Y2) * LANES + l]
+                    p = W[(_Z + P) * LANES + l]
+                    x1 = W[(_Z + X1) * LANES + l]
+                    x2 = W[(_Z + X2) * LANES + l]
+                    vy1 = W[(_Z + VY1) * LANES + l]
+                    vy2 = W[(_Z + VY2) * LANES + l]
+                    vp = W[(_Z + VP) * LANES + l]
+                    vx1 = W[(_Z + VX1) * LANES + l]
+                    vx2 = W[(_Z + VX2) * LANES + l]
+                    h6 = h / 6.0
+                    W[(_T + Y1) * LANES + l] = y1 + h6 * ky1
+                    W[(_T + Y2) * LANES + l] = y2 + h6 * ky2
+                    W[(_T + P) * LANES + l] = p + h6 * kp
+                    W[(_T + X1) * LANES + l] = x1 + h6 * kx1
+                    W[(_T + X2) * LANES + l] = x2 + h6 * kx2
+                    W[(_T + VY1) * LANES + l] = vy1 + h6 * kvy1
+                    W[(_T + VY2) * LANES + l] = vy2 + h6 * kvy2
+                    W[(_T + VP) * LANES + l] = vp + h6 * kvp
+                    W[(_T + VX1) * LANES + l] = vx1 + h6 * kvx1
+                    W[(_T + VX2) * LANES + l] = vx2 + h6 * kvx2
                 if keep and record[j] >= 0:
                     col = rec_base + record[j]
                     for l in range(LANES):
@@ -551,7 +460,137 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                     for m in range(N_STATE * LANES):
                         W[_Z * LANES + m] = W[_T * LANES + m]
                     continue
-                _end_of_step(W, tl, pl, q0, basis2, w1, w2, h, nl, contact_loss, keep)
+                # after the common step of every lane: whether it left its piece (at the end, or in between on
+                # the step's cubic interpolant), the statistics of the step for the lanes that did not, and
+                # their new state
+                q = q0 + 2  # the end node: the values below are one-sided there, before a jump
+                S1, C1, S2, C2 = basis2
+                for l in range(nl):
+                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                    k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                    ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
+                    ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
+                    y1 = W[(_Z + Y1) * LANES + l]
+                    p = W[(_Z + P) * LANES + l]
+                    x1 = W[(_Z + X1) * LANES + l]
+                    vy1 = W[(_Z + VY1) * LANES + l]
+                    vp = W[(_Z + VP) * LANES + l]
+                    vx1 = W[(_Z + VX1) * LANES + l]
+                    n_y1 = W[(_T + Y1) * LANES + l]
+                    n_y2 = W[(_T + Y2) * LANES + l]
+                    n_p = W[(_T + P) * LANES + l]
+                    n_x1 = W[(_T + X1) * LANES + l]
+                    n_vy1 = W[(_T + VY1) * LANES + l]
+                    n_vy2 = W[(_T + VY2) * LANES + l]
+                    n_vp = W[(_T + VP) * LANES + l]
+                    n_vx1 = W[(_T + VX1) * LANES + l]
+                    mode = W[_MODE * LANES + l]
+                    d_a = W[_D_A * LANES + l]
+                    dd_a = W[_DD_A * LANES + l]
+                    el, eld, eldd = _long_period_error(a1, b1, a2,
+                                                       b2, S1, C1, S2, C2, w1, w2)
+                    d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
+                                                          ew, ewd)
+                    leaves = False
+                    if contact_loss:
+                        # left the piece by the end, or in between on the step's cubic interpolant (a contact or a
+                        # flight shorter than the step)?
+                        # shorter than the step)?
+                        lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+                        db_a = d_a + (bl + ew0)
+                        ddb_a = dd_a + ewd0
+                        lo_b, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
+                        if mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode:
+                            leaves = True
+                        elif mode == DRIVE:
+                            leaves = lo < 0.0
+                        elif mode == FREE:
+                            leaves = ((hi > 0.0 and d_a <= 0.0 and d_b <= 0.0)
+                                      or (lo_b < 0.0 and db_a >= 0.0 and db_b >= 0.0))
+                    crosses = False
+                    if keep:
+                        ok = not leaves
+                        F_a = W[_F_A * LANES + l]
+                        Fd_a = W[_FD_A * LANES + l]
+                        F_b = force(mode, k, c, d_b, dd_b, db_b, ddb_b)
+                        ap_b = (Fs - F_b) * ime
+                        ay1_b = (-cb1 * n_vy1 - kb * n_y1 - F_b) * im1
+                        ay2_b = (-cb2 * n_vy2 - kb * n_y2 + F_b) * im2
+                        ddd_b = ap_b + ay1_b - ay2_b - (edd + eldd)
+                        Fd_b = force_rate(mode, k, kd, c, cd, d_b, dd_b, ddd_b, db_b, ddb_b, ddd_b + ewdd)
+                        # the statistics of the step: _dynamics_scalar.accumulate_piece written out for the lanes
+                        # that stay in their piece (the others are accumulated by the refinement)
+                        # in their piece (the others are accumulated by the refinement)
+                        lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+                        r = (_ST + DEFLECTION_MAX) * LANES + l
+                        W[r] = hi if (ok and hi > W[r]) else W[r]
+                        r = (_ST + DEFLECTION_MIN) * LANES + l
+                        W[r] = lo if (ok and lo < W[r]) else W[r]
+                        hh = h * h / 12.0
+                        r = (_ST + DEFLECTION_INTEGRAL) * LANES + l
+                        W[r] = W[r] + (0.5 * h * (d_a + d_b) + hh * (dd_a - dd_b)) if ok else W[r]
+                        sq_a = d_a * d_a
+                        sq_b = d_b * d_b
+                        r = (_ST + DEFLECTION_SQUARE_INTEGRAL) * LANES + l
+                        W[r] = W[r] + (0.5 * h * (sq_a + sq_b) + hh * 2.0 * (d_a * dd_a - d_b * dd_b)) if ok else W[r]
+                        r = (_ST + DEFLECTION_CUBE_INTEGRAL) * LANES + l
+                        W[r] = (W[r] + (0.5 * h * (sq_a * d_a + sq_b * d_b) + hh * 3.0 * (sq_a * dd_a - sq_b * dd_b))
+                                if ok else W[r])
+                        r = (_ST + DEFLECTION_FOURTH_INTEGRAL) * LANES + l
+                        W[r] = (W[r] + (0.5 * h * (sq_a * sq_a + sq_b * sq_b)
+                                         + hh * 4.0 * (sq_a * d_a * dd_a - sq_b * d_b * dd_b))
+                                if ok else W[r])
+                        back = mode == BACK
+                        r = (_ST + NEGATIVE_TIME) * LANES + l
+                        W[r] = W[r] + h if (ok and (back or hi < 0.0)) else W[r]
+                        r = (_ST + BACK_CONTACT_TIME) * LANES + l
+                        W[r] = W[r] + h if (ok and back) else W[r]
+                        crosses = ok and not back and not (hi < 0.0) and lo < 0.0  # roots of the cubic, after the loops
+                        W[_CROSS_D0 * LANES + l] = d_a
+                        W[_CROSS_M0 * LANES + l] = dd_a * h
+                        W[_CROSS_D1 * LANES + l] = d_b
+                        W[_CROSS_M1 * LANES + l] = dd_b * h
+                        W[_CROSS_LO * LANES + l] = lo
+                        W[_CROSS_HI * LANES + l] = hi
+                        free = mode == FREE
+                        lo, hi = hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
+                        if free:
+                            lo = 0.0
+                            hi = 0.0
+                        elif mode == DRIVE and lo < 0.0:
+                            lo = 0.0
+                        elif back and hi > 0.0:
+                            hi = 0.0
+                        on = ok and not free
+                        r = (_ST + FORCE_INTEGRAL) * LANES + l
+                        W[r] = W[r] + (0.5 * h * (F_a + F_b) + hh * (Fd_a - Fd_b)) if on else W[r]
+                        r = (_ST + FORCE_SQUARE_INTEGRAL) * LANES + l
+                        W[r] = (W[r] + (0.5 * h * (F_a * F_a + F_b * F_b)
+                                         + hh * 2.0 * (F_a * Fd_a - F_b * Fd_b)) if on else W[r])
+                        r = (_ST + FORCE_MAX) * LANES + l
+                        W[r] = hi if (ok and hi > W[r]) else W[r]
+                        r = (_ST + FORCE_MIN) * LANES + l
+                        W[r] = lo if (ok and lo < W[r]) else W[r]
+                        lo, hi = hermite_extrema(y1, vy1, n_y1, n_vy1, h)
+                        ay = hi if hi > -lo else -lo
+                        r = (_ST + PINION_ABS_MAX) * LANES + l
+                        W[r] = ay if (ok and ay > W[r]) else W[r]
+                        r = (_ST + PINION_SQUARE_INTEGRAL) * LANES + l
+                        W[r] = (W[r] + (0.5 * h * (y1 * y1 + n_y1 * n_y1)
+                                         + hh * 2.0 * (y1 * vy1 - n_y1 * n_vy1)) if ok else W[r])
+                        r = (_ST + PINION_X_SQUARE_INTEGRAL) * LANES + l
+                        W[r] = (W[r] + (0.5 * h * (x1 * x1 + n_x1 * n_x1)
+                                         + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1)) if ok else W[r])
+                        lo, hi = hermite_extrema(p, vp, n_p, n_vp, h)
+                        r = (_ST + TRANSMISSION_ERROR_MAX) * LANES + l
+                        W[r] = hi if (ok and hi > W[r]) else W[r]
+                        r = (_ST + TRANSMISSION_ERROR_MIN) * LANES + l
+                        W[r] = lo if (ok and lo < W[r]) else W[r]
+                    W[_LEAVES * LANES + l] = 1.0 if leaves else 0.0
+                    W[_CROSSES * LANES + l] = 1.0 if crosses else 0.0
+                    if not leaves:
+                        for m in range(N_STATE):
+                            W[(_Z + m) * LANES + l] = W[(_T + m) * LANES + l]
                 for l in range(LANES):
                     if W[_LEAVES * LANES + l] != 0.0:
                         # this lane leaves its piece in the sub-step: redo the sub-step piece by piece (scalar code)
