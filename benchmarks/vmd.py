@@ -123,8 +123,18 @@ def main() -> None:
     print(f"{'':<8}{'ms/signal':>11}{'iter mean':>11}{'us/iter':>9}")
     for name, ms, its in (("vmdpy", vmdpy_ms, ref_iter), ("numba", ours_ms, our_iter)):
         print(f"{name:<8}{ms:>11.3f}{its.mean():>11.1f}{1e3 * ms / its.mean():>9.1f}")
+    # mode shapes: vmdpy's modes in the order of its centre frequencies, ours (sorted) on the scaled signal
+    shape_err = 0.0
+    for r, o, sd in zip(ref, ours, sub.std(axis=1), strict=True):
+        ref_modes = r[0][np.argsort(r[2][-1])]
+        our_modes = o.modes[0, :, : ref_modes.shape[1]] / sd
+        norms = np.linalg.norm(ref_modes, axis=1)
+        big = norms > 1e-3 * norms.max()  # modes that carry the signal
+        err = np.linalg.norm(our_modes - ref_modes, axis=1)[big] / norms[big]
+        shape_err = max(shape_err, float(err.max()))
     print(f"speed-up numba / vmdpy on the same signals: {vmdpy_ms / ours_ms:.0f}x; "
-          f"largest relative centre-frequency difference {rel:.1e} (modes above 1e-4 cycles/sample)")
+          f"largest relative centre-frequency difference {rel:.1e} (modes above 1e-4 cycles/sample), "
+          f"largest relative L2 difference of a mode shape {shape_err:.1e} (targets 1e-3 and 1e-3)")
 
 if __name__ == "__main__":
     main()

@@ -233,14 +233,19 @@ def vmd_features(signal: Array, settings: ModelSettings, mesh_frequency: float, 
     if wanted & as_is:
         res = imf_decomposition(signal, settings, mesh_frequency, demeaned=False, backend=backend)
         imf1 = res.modes[:, 0, :]
-        recon = res.modes.sum(axis=1)
-        out["imf1_max"] = np.max(np.abs(imf1), axis=-1)
-        out["imf1_rms"] = np.sqrt(np.mean(imf1 * imf1, axis=-1))
-        out["vmd_reconstruction_error"] = (np.linalg.norm(recon - signal, axis=-1)
-                                           / np.linalg.norm(signal, axis=-1))
+        # each only if wanted: the reductions over the modes cost as much as the ADMM iterations themselves
+        if "imf1_max" in wanted:
+            out["imf1_max"] = np.max(np.abs(imf1), axis=-1)
+        if "imf1_rms" in wanted:
+            out["imf1_rms"] = np.sqrt(np.mean(imf1 * imf1, axis=-1))
+        if "vmd_reconstruction_error" in wanted:
+            recon = res.modes.sum(axis=1)
+            out["vmd_reconstruction_error"] = (np.linalg.norm(recon - signal, axis=-1)
+                                               / np.linalg.norm(signal, axis=-1))
         out["vmd_iterations"] = res.iterations.astype(float)
         out["imf_centre_frequency"] = res.centre_frequency * fs
-        out["imf_max"] = np.max(np.abs(res.modes), axis=-1)
+        if "imf_max" in wanted:
+            out["imf_max"] = np.max(np.abs(res.modes), axis=-1)
         out["imf"] = res.modes
     if wanted & {"imf1_ac_max", "imf1_ac_frequency"}:
         res = imf_decomposition(signal, settings, mesh_frequency, demeaned=True, backend=backend)
