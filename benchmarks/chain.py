@@ -34,7 +34,7 @@ import numpy as np
 from gearuq.physics.chain import evaluate_chain
 from gearuq.physics.params import ModelConfig, preset
 
-TARGETS = {"dynamics_eps": 1000.0, "vmd_ms_per_signal": 2.0, "chain_eps": 300.0, "memory_gib": 2.0}
+TARGETS = {"dynamics_eps": 1000.0, "vmd_ms_per_signal": 0.1, "chain_eps": 5000.0, "memory_gib": 2.0}
 OUTPUTS = ["vibration_max", "vibration_rms", "imf1_max", "wear_depth_max", "tvms_mean", "contact_loss_fraction"]
 
 
@@ -99,6 +99,23 @@ def naive(n: int) -> tuple[float, float]:
     return t_ivp / n, t_vmd / n
 
 
+def cold_compile_seconds() -> float:
+    """Seconds of the first chain call in a fresh process with an empty numba cache (every kernel compiled)."""
+    import tempfile
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    code = (
+        f"import sys, time; sys.path.insert(0, {root!r});"
+        "from benchmarks.chain import sobol_like_inputs, OUTPUTS, MAIN_STUDY;"
+        "from gearuq.physics.chain import evaluate_chain; t = time.perf_counter();"
+        "evaluate_chain(sobol_like_inputs(4), MAIN_STUDY, outputs=OUTPUTS); print(time.perf_counter() - t)"
+    )
+    with tempfile.TemporaryDirectory(prefix="gearuq-numba-cold-") as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
 def peak_memory_gib(n: int) -> float:
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     code = (
@@ -156,6 +173,7 @@ def main() -> None:
     ap.add_argument("--chunk", type=int, default=256)
     ap.add_argument("--naive", type=int, default=3, help="samples for the naive way (about 2 s each)")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--cold", action="store_true", help="also time the first call with an empty numba cache")
     args = ap.parse_args()
     cfg = MAIN_STUDY
     s = cfg.settings
@@ -165,7 +183,9 @@ def main() -> None:
 
     t0 = time.perf_counter()
     evaluate_chain(sobol_like_inputs(4), cfg, outputs=OUTPUTS)
-    print(f"cold first call (numba compile or cache load): {time.perf_counter() - t0:.2f} s")
+    print(f"first call (numba compile or cache load): {time.perf_counter() - t0:.2f} s")
+    if args.cold:
+        print(f"cold first call with an empty numba cache (every kernel compiled): {cold_compile_seconds():.1f} s")
 
     inputs = sobol_like_inputs(args.samples)
     n = args.samples

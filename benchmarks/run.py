@@ -36,7 +36,12 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-TARGETS = {"wall_s": 30.0, "chain_eps": 600.0, "naive_ratio": 500.0, "memory_gib": 2.0, "dask_share": 0.10}
+# the physics layer's targets of issue 13 (whole chain, naive ratio, dynamics against its FLOP bound, VMD); the
+# end-to-end, cold-run and Dask ones are the study layer's and stay as they were (issue 13: <= 5 s warm, <= 12 s
+# cold), printed beside them
+TARGETS = {"wall_s": 30.0, "chain_eps": 5000.0, "naive_ratio": 10000.0, "memory_gib": 2.0, "dask_share": 0.10,
+           "dynamics_flop_fraction": 1.0 / 3.0, "vmd_ms_per_signal": 0.1}
+ISSUE_WALL_S = {"warm": 5.0, "cold": 12.0}
 STUDY = ROOT / "studies" / "sobol.toml"
 
 # Floating-point operations, counted from the kernels (adds and multiplies; a division or sqrt as one)
@@ -203,20 +208,22 @@ def main() -> None:
     vmd_flop = iters * cfg.settings.vmd_modes * n_vmd * FLOP_VMD_BIN_MODE_ITER
     print(f"\nstages on one core, {n} samples, median of 3:")
     print(f"  {'stage':<12}{'ms/eval':>9}{'evals/s':>9}{'MFLOP/eval':>12}{'GFLOP/s':>9}{'of 1-core dgemm':>17}")
+    fraction: dict[str, float] = {}
     for stage, flop in (("stiffness", None), ("wear", None), ("dynamics", dyn_flop), ("vmd", vmd_flop),
                         ("features", None), ("total", None)):
         sec = st[stage] / n
         if flop:
             g = flop / sec / 1e9
+            fraction[stage] = g / rate_one
             extra = f"{flop / 1e6:12.1f}{g:9.2f}{g / rate_one:17.1%}"
         else:
             extra = ""
         print(f"  {stage:<12}{1e3 * sec:9.3f}{1 / sec:9.0f}{extra}")
-    print("  why the dynamics stage is far from the dgemm rate: each RK4 stage depends on the one before, so one")
-    print("  sample's step is a chain of dependent scalar operations (latency-bound; dgemm runs independent")
-    print("  fused multiply-adds on 4-wide vectors); the jumps and contact-loss branches differ per sample, so the")
-    print("  kernel runs one sample at a time. VMD is bandwidth- and reduction-bound (one pass over 4 x 1920 bins")
-    print(f"  per iteration, {iters:.0f} iterations on average, heavy-tailed to the 500 cap).")
+    print("  why the dynamics stage is below the dgemm rate: the kernel runs the RK4 stages of 16 samples at once,")
+    print("  vectorised across them (4 doubles per instruction), but with loads and stores of the stage states, the")
+    print("  piecewise force law as selects, no fused multiply-adds (the numpy path's rounding is kept), and, with")
+    print("  contact loss, the per-sample refinement of every sub-step in which a sample switches (scalar code).")
+    print(f"  VMD is reduction-bound (one pass over 4 x 960 bins per iteration, {iters:.0f} iterations on average).")
 
     # what the compiled kernels buy: the same stages on the plain numpy path (kept in the tree as the reference)
     from benchmarks.chain import sobol_like_inputs
@@ -254,6 +261,17 @@ def main() -> None:
     if naive_eps:
         rows.append((f">= {TARGETS['naive_ratio']:.0f}x the naive way's throughput",
                      chain_eps / naive_eps >= TARGETS["naive_ratio"], f"{chain_eps / naive_eps:.0f}x"))
+    frac = fraction.get("dynamics", 0.0)
+    rows.append((f"dynamics >= {TARGETS['dynamics_flop_fraction']:.0%} of the 1-core dgemm rate",
+                 frac >= TARGETS["dynamics_flop_fraction"], f"{frac:.1%}"))
+    vmd_ms = 1e3 * st["vmd"] / n
+    rows.append((f"VMD <= {TARGETS['vmd_ms_per_signal']} ms per signal per core",
+                 vmd_ms <= TARGETS["vmd_ms_per_signal"], f"{vmd_ms:.3f} ms"))
+    rows.append((f"(issue 13, study layer) main job <= {ISSUE_WALL_S['warm']:.0f} s warm", wall <= ISSUE_WALL_S["warm"],
+                 f"{wall:.1f} s"))
+    if not args.no_cold:
+        rows.append((f"(issue 13, study layer) main job <= {ISSUE_WALL_S['cold']:.0f} s cold",
+                     cold["wall"] <= ISSUE_WALL_S["cold"], f"{cold['wall']:.1f} s"))
     for label, ok, value in rows:
         print(f"  {'PASS' if ok else 'FAIL'}  {label:<48} {value}")
     print(json.dumps({"wall_s": wall, "chain_eps": chain_eps, "memory_gib": mem, "dask_share": share,
