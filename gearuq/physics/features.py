@@ -108,8 +108,8 @@ def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_er
     rec = grid.record >= 0
     start_node[grid.record[rec]] = grid.node_index[rec, 0]
     ew_uniform = wear_error[:, start_node]  # (n, M): e_w at each uniform node (the side the kernel used)
-    q = response.deflection + np.tile(ew_uniform, (1, record_meshes))
-    n_time = q.shape[1]
+    n, n_time = response.deflection.shape
+    q = (response.deflection.reshape(n, record_meshes, M) + ew_uniform[:, None, :]).reshape(n, n_time)
     c = np.fft.rfft(q, axis=-1)[:, :n_bins] / n_time
     harmonics = np.arange(0, (n_bins - 1) // record_meshes + 1)
     w = grid.end - grid.start
