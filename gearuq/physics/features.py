@@ -108,8 +108,8 @@ def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_er
     rec = grid.record >= 0
     start_node[grid.record[rec]] = grid.node_index[rec, 0]
     ew_uniform = wear_error[:, start_node]  # (n, M): e_w at each uniform node (the side the kernel used)
-    q = response.deflection + np.tile(ew_uniform, (1, record_meshes))
-    n_time = q.shape[1]
+    n, n_time = response.deflection.shape
+    q = (response.deflection.reshape(n, record_meshes, M) + ew_uniform[:, None, :]).reshape(n, n_time)
     c = np.fft.rfft(q, axis=-1)[:, :n_bins] / n_time
     harmonics = np.arange(0, (n_bins - 1) // record_meshes + 1)
     w = grid.end - grid.start
@@ -233,14 +233,19 @@ def vmd_features(signal: Array, settings: ModelSettings, mesh_frequency: float, 
     if wanted & as_is:
         res = imf_decomposition(signal, settings, mesh_frequency, demeaned=False, backend=backend)
         imf1 = res.modes[:, 0, :]
-        recon = res.modes.sum(axis=1)
-        out["imf1_max"] = np.max(np.abs(imf1), axis=-1)
-        out["imf1_rms"] = np.sqrt(np.mean(imf1 * imf1, axis=-1))
-        out["vmd_reconstruction_error"] = (np.linalg.norm(recon - signal, axis=-1)
-                                           / np.linalg.norm(signal, axis=-1))
+        # each only if wanted: the reductions over the modes cost as much as the ADMM iterations themselves
+        if "imf1_max" in wanted:
+            out["imf1_max"] = np.max(np.abs(imf1), axis=-1)
+        if "imf1_rms" in wanted:
+            out["imf1_rms"] = np.sqrt(np.mean(imf1 * imf1, axis=-1))
+        if "vmd_reconstruction_error" in wanted:
+            recon = res.modes.sum(axis=1)
+            out["vmd_reconstruction_error"] = (np.linalg.norm(recon - signal, axis=-1)
+                                               / np.linalg.norm(signal, axis=-1))
         out["vmd_iterations"] = res.iterations.astype(float)
         out["imf_centre_frequency"] = res.centre_frequency * fs
-        out["imf_max"] = np.max(np.abs(res.modes), axis=-1)
+        if "imf_max" in wanted:
+            out["imf_max"] = np.max(np.abs(res.modes), axis=-1)
         out["imf"] = res.modes
     if wanted & {"imf1_ac_max", "imf1_ac_frequency"}:
         res = imf_decomposition(signal, settings, mesh_frequency, demeaned=True, backend=backend)
