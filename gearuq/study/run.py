@@ -27,7 +27,7 @@ from .lock import writer_lock
 from .models import Model, model_for
 from .progress import Progress
 from .sampling import build_design, sample_seeds
-from .schedulers import MAX_WORKERS, Patience, Task, check_scheduler, run_chunks
+from .schedulers import MAX_WORKERS, Patience, Session, Task, check_scheduler
 from .schema import SCHEDULER_WORDS, Study, evaluation_hash, load_study
 from .sensitivity import AnalysisResult, analyse_archive, archive_study, store_analysis
 from .sensitivity.store import root_attributes, with_analysis
@@ -253,10 +253,11 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str, worker
     timing: dict[str, float] = {"setup": time.perf_counter() - t_start}
     evaluated = 0
     eval_seconds = 0.0
+    # one scheduler session for every round (started when a round first has work), closed on every way out
+    session = Session(sched, n_workers)
     try:
         while True:
-            work = _evaluate(arch, study, model, sched, n_workers, actual_workers, path, quiet, stream, run_record,
-                             timing)
+            work = _evaluate(arch, study, model, session, actual_workers, path, quiet, stream, run_record, timing)
             evaluated += work.evaluated
             eval_seconds += work.seconds
             t_an = time.perf_counter()
@@ -287,13 +288,16 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str, worker
         run_record.update({"end": now(), "evaluated": evaluated + int(run_record.pop("evaluating", 0)),
                            "interrupted": True})
         # run_in_progress stays: the run was cut off, its analysis and counts may predate it (verify says so)
+        run_record["cluster_starts"] = session.starts
         arch.put_attrs({"runs": list(arch.attrs.get("runs", [])) + [run_record]})
         raise
+    finally:
+        session.close()
     notes += result.notes
     status = arch.read("status")
     counts = status_counts(status)
     run_record.update({"end": now(), "evaluated": evaluated, "seconds": round(time.perf_counter() - t_start, 3),
-                       "timing": {k: round(v, 4) for k, v in timing.items()},
+                       "timing": {k: round(v, 4) for k, v in timing.items()}, "cluster_starts": session.starts,
                        **{f"n_{k}": v for k, v in counts.items()}})
     runs = list(arch.attrs.get("runs", [])) + [run_record]
     arch.put_attrs({"runs": runs, "finished": now(), "status_counts": counts, "versions_last_run": versions(),
@@ -308,9 +312,8 @@ class _Work:
     seconds: float
 
 
-def _evaluate(arch: Archive, study: Study, model: Model, sched: str, n_workers: int | None, actual_workers: int,
-              path: Path, quiet: bool, stream: TextIO | None, run_record: dict[str, Any],
-              timing: dict[str, float]) -> _Work:
+def _evaluate(arch: Archive, study: Study, model: Model, session: Session, actual_workers: int, path: Path,
+              quiet: bool, stream: TextIO | None, run_record: dict[str, Any], timing: dict[str, float]) -> _Work:
     """Evaluate every pending or failed sample of the archive (the design as stored: extensions included)."""
     n = arch.n_samples
     status = arch.read("status")
@@ -330,6 +333,7 @@ def _evaluate(arch: Archive, study: Study, model: Model, sched: str, n_workers: 
     run_record["samples_to_evaluate"] = int(run_record.get("samples_to_evaluate", 0)) + int(todo.size)
     if not todo.size:
         return _Work(0, 0.0)
+    sched = session.scheduler
     progress = Progress(int(todo.size), quiet, stream, workers=actual_workers if sched != "synchronous" else 1)
     where = f"local, {actual_workers} workers" if sched == "local" else sched
     progress.message(f"{study.name}: {todo.size} of {n} samples to evaluate in {len(tasks)} chunks "
@@ -339,7 +343,7 @@ def _evaluate(arch: Archive, study: Study, model: Model, sched: str, n_workers: 
     round_timing: dict[str, float] = {}
     t_eval = time.perf_counter()
     try:
-        for task, result in run_chunks(model, tasks, scheduler=sched, workers=n_workers, timings=round_timing):
+        for task, result in session.run(model, tasks, round_timing):
             t_w = time.perf_counter()
             _write_result(arch, task, result)
             write += time.perf_counter() - t_w

@@ -42,7 +42,7 @@ from .execute import ChunkResult, evaluate_chunk, worker_name
 from .models import Model
 from .status import Status
 
-__all__ = ["Task", "run_chunks", "Patience", "check_scheduler", "SchedulerError", "MAX_WORKERS"]
+__all__ = ["Task", "Session", "run_chunks", "Patience", "check_scheduler", "SchedulerError", "MAX_WORKERS"]
 
 #: The most worker processes ``--workers`` and ``[execution] workers`` accept.
 MAX_WORKERS = 4096
@@ -415,66 +415,134 @@ class _Loop:
         return False
 
 
+class Session:
+    """One scheduler session for a whole run: the local cluster (or the connection to an existing scheduler) is
+    started on first use, its workers warmed once, and kept for every round of the run; :meth:`close` (or leaving the
+    ``with`` block, on any exit: an error, Ctrl-C) closes it within a bound.
+
+    A LocalCluster costs 1.3 to 2.7 s to start and warm on this machine; the convergence rounds of a run used to pay
+    it once per round. The Dask settings of the run (``allowed-failures``, ``lost-worker-timeout``, ...) stay set
+    while the session is open: the scheduler reads them when a worker dies.
+    """
+
+    def __init__(self, scheduler: str, workers: int | None, patience: Patience | None = None) -> None:
+        self.scheduler = scheduler
+        self.workers = workers
+        self.patience = patience or Patience.from_environment()
+        self.starts = 0  # clusters started (or connections made) by this session
+        self.start_seconds = 0.0  # their cost: start, connection and warm-up [s]
+        self._client: Any = None
+        self._cluster: Any = None
+        self._config: Any = None
+        self._warmed: set[str] = set()  # model references whose kernels the workers loaded
+
+    def __enter__(self) -> Session:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _settings(self) -> dict[str, Any]:
+        import dask
+
+        settings: dict[str, Any] = {"distributed.comm.timeouts.connect": f"{self.patience.connect}s"}
+        if self.scheduler == "local":
+            # worker-saturation 1.0: a worker holds only the task it runs, so a dying worker is blamed for that task
+            # alone; allowed-failures 1: a chunk is split after two deaths, a sample recorded failed after two;
+            # lost-worker-timeout 1 h: the LocalCluster would otherwise close for good a nanny whose worker is
+            # restarting when its check comes (15 s after a death), and run out of workers. Set for the whole
+            # session: it is read when a worker dies. No MALLOC_TRIM_THRESHOLD_ for the workers: setting any glibc
+            # malloc threshold disables the dynamic mmap threshold, so every large temporary array of the chain was
+            # mmapped and page-faulted afresh (2.3 times slower evaluation, measured). The workers' statistical
+            # profiler samples every thread's stack every 10 ms: not needed here.
+            environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+                       if k != "MALLOC_TRIM_THRESHOLD_"}
+            settings.update({"distributed.scheduler.worker-saturation": 1.0,
+                             "distributed.scheduler.allowed-failures": 1,
+                             "distributed.deploy.lost-worker-timeout": "1h",
+                             "distributed.nanny.pre-spawn-environ": environ,
+                             "distributed.worker.profile.enabled": False})
+        return settings
+
+    def _start(self) -> None:
+        import dask
+        from dask.distributed import Client, LocalCluster
+
+        t_start = time.perf_counter()
+        self._config = dask.config.set(self._settings())
+        self._config.__enter__()
+        try:
+            if self.scheduler == "local":
+                self._cluster = _start_local(LocalCluster, self.n_workers)
+                self._client = Client(self._cluster, timeout=f"{self.patience.connect}s", set_as_default=False)
+            else:
+                try:
+                    self._client = Client(self.scheduler, timeout=f"{self.patience.connect}s", set_as_default=False)
+                except BaseException as err:  # noqa: BLE001 - the scheduler went away since it was checked
+                    if isinstance(err, KeyboardInterrupt):
+                        raise
+                    raise SchedulerError(f"scheduler {self.scheduler!r}: cannot connect ({type(err).__name__}: "
+                                         f"{err})") from None
+        except BaseException:
+            self.close()
+            raise
+        self.starts += 1
+        self.start_seconds += time.perf_counter() - t_start
+
+    @property
+    def n_workers(self) -> int:
+        return self.workers or os.cpu_count() or 1
+
+    def _warm(self, model: Model) -> None:
+        if model.reference in self._warmed:
+            return
+        t0 = time.perf_counter()
+        try:
+            self._client.sync(self._client._run, _warm, model, on_error="ignore", callback_timeout=self.patience.warm)
+        except Exception:  # noqa: BLE001, S110 - warm-up is an optimisation; the tasks report real errors
+            pass
+        self._warmed.add(model.reference)
+        self.start_seconds += time.perf_counter() - t0
+
+    def run(self, model: Model, tasks: Sequence[Task], timings: dict[str, float] | None = None
+            ) -> Iterator[tuple[Task, ChunkResult]]:
+        """Evaluate ``tasks`` and yield (task, result) as each finishes (in completion order), each exactly once.
+
+        Every wait is bounded (:class:`Patience`, module docstring): a lost result is computed again or recorded
+        failed with the full reason; a run whose cluster has no live worker for ``no_worker`` seconds records what
+        remains as failed. It never hangs. ``timings["cluster_start"]``: what this call spent starting the session
+        (0 when it was already open).
+        """
+        if self.scheduler == "synchronous":
+            for task in tasks:
+                yield task, evaluate_chunk(model, task.index, task.inputs)
+            return
+        before = self.start_seconds
+        if self._client is None:
+            self._start()
+        self._warm(model)
+        if timings is not None:  # cluster start and warm-up: not part of the evaluation phase
+            timings["cluster_start"] = self.start_seconds - before
+        loop = _Loop(self._client, model, tasks, self.patience, self._cluster,
+                     self.n_workers if self._cluster is not None else 0)
+        yield from loop.run()
+
+    def close(self) -> None:
+        """Close the client and the local cluster, each within a bound (idempotent)."""
+        client, cluster, self._client, self._cluster = self._client, self._cluster, None, None
+        _close(client, cluster, self.patience)
+        config, self._config = self._config, None
+        if config is not None:
+            config.__exit__(None, None, None)
+        self._warmed.clear()
+
+
 def run_chunks(model: Model, tasks: Sequence[Task], *, scheduler: str, workers: int | None,
                timings: dict[str, float] | None = None,
                patience: Patience | None = None) -> Iterator[tuple[Task, ChunkResult]]:
-    """Evaluate ``tasks`` and yield (task, result) as each finishes (in completion order), each exactly once.
-
-    Every wait is bounded (:class:`Patience`, module docstring): a lost result is computed again or recorded failed
-    with the full reason; a run whose cluster has no live worker for ``no_worker`` seconds records what remains as
-    failed. It never hangs.
-    """
-    if scheduler == "synchronous":
-        for task in tasks:
-            yield task, evaluate_chunk(model, task.index, task.inputs)
-        return
-    import dask
-    from dask.distributed import Client, LocalCluster
-
-    patience = patience or Patience.from_environment()
-    t_start = time.perf_counter()
-    n_workers = workers or os.cpu_count() or 1
-    cluster = None
-    settings: dict[str, Any] = {"distributed.comm.timeouts.connect": f"{patience.connect}s"}
-    if scheduler == "local":
-        # worker-saturation 1.0: a worker holds only the task it runs, so a dying worker is blamed for that task
-        # alone; allowed-failures 1: a chunk is split after two deaths, a sample recorded failed after two;
-        # lost-worker-timeout 1 h: the LocalCluster would otherwise close for good a nanny whose worker is
-        # restarting when its check comes (15 s after a death), and run out of workers. Set for the whole run:
-        # it is read when a worker dies. No MALLOC_TRIM_THRESHOLD_ for the workers: setting any glibc malloc
-        # threshold disables the dynamic mmap threshold, so every large temporary array of the chain was mmapped
-        # and page-faulted afresh (2.3 times slower evaluation, measured). The workers' statistical profiler
-        # samples every thread's stack every 10 ms: not needed here.
-        environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
-                   if k != "MALLOC_TRIM_THRESHOLD_"}
-        settings.update({"distributed.scheduler.worker-saturation": 1.0,
-                         "distributed.scheduler.allowed-failures": 1,
-                         "distributed.deploy.lost-worker-timeout": "1h",
-                         "distributed.nanny.pre-spawn-environ": environ,
-                         "distributed.worker.profile.enabled": False})
-    with dask.config.set(settings):
-        if scheduler == "local":
-            cluster = _start_local(LocalCluster, n_workers)
-            client = Client(cluster, timeout=f"{patience.connect}s", set_as_default=False)
-        else:
-            try:
-                client = Client(scheduler, timeout=f"{patience.connect}s", set_as_default=False)
-            except BaseException as err:  # noqa: BLE001 - the scheduler went away since it was checked
-                if isinstance(err, KeyboardInterrupt):
-                    raise
-                raise SchedulerError(f"scheduler {scheduler!r}: cannot connect ({type(err).__name__}: {err})"
-                                     ) from None
-        try:
-            try:
-                client.sync(client._run, _warm, model, on_error="ignore", callback_timeout=patience.warm)
-            except Exception:  # noqa: BLE001, S110 - warm-up is an optimisation; the tasks report real errors
-                pass
-            if timings is not None:  # cluster start and warm-up: not part of the evaluation phase
-                timings["cluster_start"] = time.perf_counter() - t_start
-            loop = _Loop(client, model, tasks, patience, cluster, n_workers if cluster is not None else 0)
-            yield from loop.run()
-        finally:
-            _close(client, cluster, patience)
+    """Evaluate ``tasks`` in a :class:`Session` of their own (started and closed here): :meth:`Session.run`."""
+    with Session(scheduler, workers, patience) as session:
+        yield from session.run(model, tasks, timings)
 
 
 def _start_local(local_cluster: Any, n_workers: int, attempts: int = 3) -> Any:

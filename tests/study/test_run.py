@@ -342,3 +342,53 @@ def test_groups_list_their_members_when_a_constant_input_comes_first(write_study
     page = make_report(tmp_path / "res" / "cg.zarr", tmp_path / "report", quiet=True).read_text()
     assert "<th>groups</th><td>first = x1; second = x2</td>" in page
     assert "<td>first</td><td>x1</td>" in page and "<td>second</td><td>x2</td>" in page  # the ranking's inputs
+
+
+def _cluster_processes():
+    """Worker processes of a LocalCluster started by this process (multiprocessing's spawn_main children)."""
+    import psutil
+
+    out = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if "spawn_main" in " ".join(p.cmdline()):
+                out.append(p)
+        except psutil.Error:
+            pass
+    return out
+
+
+def test_convergence_rounds_share_one_local_cluster(write_study, tmp_path):
+    """Three rounds (N = 16, 32, 64) on a local cluster: one cluster started for the whole run (its two worker
+    processes evaluate every round), none left once the run ends."""
+    path = user_study(write_study, samples=16, scheduler="local", chunk=8, outputs='["y"]',
+                      analysis="target_halfwidth = 0.0001\nmax_evaluations = 256\nsecond_opinion = \"none\"")
+    ds = run_study(path, out=tmp_path / "res", quiet=True)
+    rounds = ds.attrs["convergence_rounds"]
+    assert [r["samples"] for r in rounds] == [16, 32, 64]
+    record = ds.attrs["runs"][-1]
+    assert record["cluster_starts"] == 1 and record["timing"]["cluster_start"] > 0
+    first = set(ds["worker"].values[:64])  # the first round's samples
+    last = set(ds["worker"].values[128:])  # the last round's
+    assert len(first | last) == 2 and first == last, (first, last)
+    assert not _cluster_processes()
+
+
+def test_a_run_cut_off_between_rounds_closes_its_cluster(write_study, tmp_path, monkeypatch):
+    """Ctrl-C in the analysis of the first round, and an error there: the session's cluster is closed either way."""
+    import gearuq.study.run as run_module
+
+    path = user_study(write_study, samples=16, scheduler="local", chunk=8, outputs='["y"]',
+                      analysis="target_halfwidth = 0.0001\nmax_evaluations = 256\nsecond_opinion = \"none\"")
+    for exc, out in ((KeyboardInterrupt, "a"), (RuntimeError, "b")):
+        seen = []
+
+        def cut(*args, exc=exc, seen=seen, **kwargs):
+            seen.append(len(_cluster_processes()))
+            raise exc("cut off")
+
+        monkeypatch.setattr(run_module, "analyse_archive", cut)
+        with pytest.raises(exc):
+            execute_study(path, out=tmp_path / out, quiet=True)
+        assert seen == [2], seen  # the cluster was up while the round's analysis ran
+        assert not _cluster_processes()
