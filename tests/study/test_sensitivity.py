@@ -252,3 +252,38 @@ def test_a_nonpositive_value_under_log_is_an_error_naming_output_and_sample(writ
     blocks = int(after["blocks_analysed"].sel(output="y"))
     kept = ~np.isin(ds["design_block"].values, np.unique(ds["design_block"].values[ds["y"].values <= 0]))
     assert blocks == kept.sum() // 5 and int(after["blocks_analysed"].sel(output="e")) == 128
+
+
+@pytest.mark.parametrize("factors, second_order, n, groups", [
+    (3, False, 512, None), (3, True, 256, None), (4, True, 64, ["a", "a", "b", "c"]), (2, False, 8, None)])
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_batched_bootstrap_equals_salibs_sobol_analysis(factors, second_order, n, groups, backend):
+    """The bounded-memory Sobol' analysis draws SALib's resamples and gives SALib's numbers (to rounding): point
+    estimates, every bootstrap replicate of S1 and ST, the normal-approximation half-widths, S2 and its half-width,
+    on a heavy-tailed output, with groups, and at N = 8 (where counts repeat most)."""
+    import warnings
+
+    from SALib.analyze import sobol as salib_sobol
+
+    from gearuq.study.sensitivity.bootstrap import resample_counts, sobol_analyze
+
+    problem = {"num_vars": factors, "names": [f"x{i}" for i in range(factors)], "bounds": [[0, 1]] * factors}
+    if groups:
+        problem["groups"] = groups
+    d = len(set(groups)) if groups else factors
+    y = np.exp(np.random.default_rng(1).normal(size=n * (2 * d + 2 if second_order else d + 2)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = salib_sobol.analyze(problem, y, calc_second_order=second_order, num_resamples=200, conf_level=0.9,
+                                  seed=77, keep_resamples=True)
+    ours = sobol_analyze(problem, y, calc_second_order=second_order, num_resamples=200, conf_level=0.9, seed=77,
+                         backend=backend)
+    assert set(ours) == {"S1", "S1_conf", "ST", "ST_conf", "S1_conf_all", "ST_conf_all"} | (
+        {"S2", "S2_conf"} if second_order else set())
+    for key, value in ours.items():
+        np.testing.assert_allclose(value, ref[key], rtol=1e-12, atol=1e-12, err_msg=key)
+    # the counts are SALib's index array column by column
+    r = np.random.default_rng(77).integers(n, size=(n, 200))
+    counts = resample_counts(n, 200, 77, backend=backend)
+    assert np.array_equal(counts, np.stack([np.bincount(r[:, j], minlength=n) for j in range(200)]))
+

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from ..sampling import bootstrap_seed, salib_problem, second_opinion_seed
 from ..schema import Study
 from . import second
+from .bootstrap import resample_counts, sobol_analyze
 from .rows import quantity, ranks, transformed
 from .verdicts import (
     AGREEMENT_FLAGS,
@@ -39,10 +40,15 @@ if TYPE_CHECKING:
     import xarray as xr
 
 __all__ = ["sobol_indices", "second_opinion", "CONVERGENCE_RESAMPLES", "SECOND_OPINION_RESAMPLES", "MIN_BLOCKS",
-           "ESTIMATOR"]
+           "ESTIMATOR", "SECOND_OPINION_MAX_BLOCKS"]
 
 CONVERGENCE_RESAMPLES = 200  # bootstrap of the nested designs below N (their half-widths give the slope)
 SECOND_OPINION_RESAMPLES = 200  # the order probabilities to about +-0.03, at a fraction of the cost
+#: The second opinion is computed on the nested prefix of at most this many analysed Saltelli blocks (the first
+#: blocks: a Sobol' design of its own): PAWN's bootstrap over the 2N A and B rows takes about 45 s per output at
+#: N = 131072 (1M evaluations) and its ranking verdict is long settled at 16384 blocks (32768 rows, KS threshold
+#: 0.025); ``second_opinion`` records the blocks used (attribute ``blocks``).
+SECOND_OPINION_MAX_BLOCKS = 16384
 MIN_BLOCKS = 4
 ESTIMATOR = "SALib.analyze.sobol (S1: Saltelli 2010; ST: Jansen 1999 / Saltelli 2010)"
 
@@ -51,13 +57,19 @@ _PER_FACTOR = ("S1", "S1_conf", "S1_low", "S1_high", "ST", "ST_conf", "ST_low", 
 
 
 def _salib(problem: dict[str, Any], Y: NDArray[np.float64], second_order: bool, resamples: int, level: float,
-           seed: int) -> dict[str, Any]:
-    from SALib.analyze import sobol as salib_sobol
+           seed: int, counts: dict[tuple[int, int], NDArray[Any]]) -> dict[str, Any]:
+    """SALib's ``sobol.analyze`` (keep_resamples, seeded) in bounded memory (:mod:`.bootstrap`); ``counts`` caches
+    the resample counts by (N, resamples): the outputs of one design share them."""
+    from SALib.util import extract_group_names
 
+    _, D = extract_group_names(problem)
+    n = Y.size // (2 * D + 2 if second_order else D + 2)
+    if (n, resamples) not in counts:
+        counts[(n, resamples)] = resample_counts(n, resamples, seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return salib_sobol.analyze(problem, Y, calc_second_order=second_order, num_resamples=resamples,
-                                   conf_level=level, seed=seed, keep_resamples=True, print_to_console=False)
+        return sobol_analyze(problem, Y, calc_second_order=second_order, num_resamples=resamples, conf_level=level,
+                             seed=seed, counts=counts[(n, resamples)])
 
 
 def _quantiles(samples: NDArray[np.float64], level: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -98,6 +110,7 @@ def sobol_indices(study: Study, names: list[str], outputs: dict[str, NDArray[np.
     blocks_used = np.zeros(len(names), dtype=np.int64)
     analysed_rows: dict[str, NDArray[np.bool_]] = {}
     analysed_values: dict[str, NDArray[np.float64]] = {}
+    counts: dict[tuple[int, int], NDArray[Any]] = {}
     for o, name in enumerate(names):
         y_raw = outputs[name]
         y, rows = transformed(study, name, y_raw, keep & np.isfinite(y_raw), block, notes)
@@ -110,7 +123,7 @@ def sobol_indices(study: Study, names: list[str], outputs: dict[str, NDArray[np.
             continue
         analysed_rows[name], analysed_values[name] = rows, Y
         blocks_used[o] = Y.size // size
-        r = _salib(problem, Y, second_order, R, level, seed)
+        r = _salib(problem, Y, second_order, R, level, seed, counts)
         res["S1"][o], res["S1_conf"][o] = r["S1"], r["S1_conf"]
         res["ST"][o], res["ST_conf"][o] = r["ST"], r["ST_conf"]
         res["S1_low"][o], res["S1_high"][o] = _quantiles(r["S1_conf_all"], level)
@@ -136,7 +149,7 @@ def sobol_indices(study: Study, names: list[str], outputs: dict[str, NDArray[np.
                 conv_blocks[li] = Yp.size // size
                 if Yp.size < MIN_BLOCKS * size or np.std(Yp) == 0.0:
                     continue
-                rp = _salib(problem, Yp, second_order, min(R, CONVERGENCE_RESAMPLES), level, seed)
+                rp = _salib(problem, Yp, second_order, min(R, CONVERGENCE_RESAMPLES), level, seed, counts)
                 conv["S1"][o, li], conv["ST"][o, li] = rp["S1"], rp["ST"]
                 for k in ("S1", "ST"):
                     lo, hi = _quantiles(rp[f"{k}_conf_all"], level)
@@ -197,12 +210,15 @@ def second_opinion(ds: xr.Dataset, study: Study, rows: dict[str, NDArray[np.bool
     threshold = np.full(len(names), np.nan)
     agree = np.full(len(names), int(Agreement.UNDEFINED), dtype=np.int8)
     seed = second_opinion_seed(study)
+    blocks_used = 0
     for o, name in enumerate(names):
         if name not in rows:
             continue
-        Y = values[name].reshape(-1, size)  # one row per analysed Saltelli block: A, AB0 .., [BA0 ..], B
+        Y = values[name].reshape(-1, size)[:SECOND_OPINION_MAX_BLOCKS]  # one row per analysed Saltelli block (A,
+        # AB0 .., [BA0 ..], B), the first ones: the nested prefix
+        blocks_used = max(blocks_used, Y.shape[0])
         if method == "pawn":
-            U = unit[rows[name]].reshape(Y.shape[0], size, -1)
+            U = unit[rows[name]].reshape(-1, size, unit.shape[1])[:Y.shape[0]]
             ab_rows = np.concatenate([U[:, 0], U[:, -1]])  # the A and B rows: 2N independent draws
             keys = np.stack([second.group_key(ab_rows[:, [column[i] for i in members[f]]]) for f in factors])
             res = second.pawn(np.concatenate([Y[:, 0], Y[:, -1]]), keys, resamples=resamples, level=level,
@@ -225,10 +241,13 @@ def second_opinion(ds: xr.Dataset, study: Study, rows: dict[str, NDArray[np.bool
     interval = {"pawn": "bootstrap percentile interval of the A and B rows, shifted by the bootstrap's bias",
                 "cvm": "bootstrap percentile interval of the (B, AB) pairs"}[method]
     common = {"method": method, "confidence_level": level, "resamples": resamples, "units": "1",
-              "bootstrap_seed": seed, "base_samples": int(study.samples or 0)}
+              "bootstrap_seed": seed, "base_samples": int(study.samples or 0), "blocks": blocks_used,
+              "max_blocks": SECOND_OPINION_MAX_BLOCKS}
     ds["second_opinion"].attrs.update({"long_name": f"moment-independent second opinion: {what}", **common,
                                        "slides": second.SLIDES if method == "pawn" else 0,
-                                       "rows": "A and B rows" if method == "pawn" else "(B, AB) pairs"})
+                                       "rows": ("A and B rows" if method == "pawn" else "(B, AB) pairs")
+                                       + f" of the first {blocks_used} analysed Saltelli blocks (the nested prefix, "
+                                       f"at most {SECOND_OPINION_MAX_BLOCKS})"})
     for k in ("low", "high"):
         ds[f"second_opinion_{k}"].attrs.update({"long_name": f"{k} end of the {level_text(level)} {interval}",
                                                 **common})
