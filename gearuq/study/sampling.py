@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from .schema import Study
 
 __all__ = ["Design", "build_design", "design_seed", "bootstrap_seed", "second_opinion_seed", "sample_seeds",
-           "salib_problem"]
+           "salib_problem", "saltelli_sample"]
 
 _STREAM_DESIGN, _STREAM_BOOTSTRAP, _STREAM_SAMPLE = 0, 1, 2
 
@@ -79,15 +79,40 @@ def salib_problem(study: Study) -> dict[str, Any]:
     return problem
 
 
+def saltelli_sample(problem: dict[str, Any], n: int, *, second_order: bool, seed: int) -> NDArray[np.float64]:
+    """``SALib.sample.sobol.sample(problem, n, calc_second_order=second_order, scramble=True, seed=seed)``,
+    vectorised: SALib fills its (n (2 D + 2), D) matrix element by element in Python (4.3 s at n = 131072, more
+    than the rest of a 1M-evaluation design); the same scrambled Sobol' base sequence (scipy's ``qmc.Sobol`` of
+    dimension 2 D) and the same rows: per base sample A, AB_k (A with group k's columns from B), [BA_k], B."""
+    from SALib.util import compute_groups_matrix, scale_samples
+    from scipy.stats import qmc
+
+    d = int(problem["num_vars"])
+    base = qmc.Sobol(d=2 * d, scramble=True, seed=seed).random(n)
+    a, b = base[:, :d], base[:, d:]
+    groups = problem.get("groups")
+    if groups:
+        _, group_names = compute_groups_matrix(groups)
+        masks = [np.array([g == name for g in groups]) for name in group_names]
+    else:
+        masks = [np.arange(d) == k for k in range(d)]
+    size = 2 * len(masks) + 2 if second_order else len(masks) + 2
+    out = np.empty((n, size, d))
+    out[:, 0] = a
+    for k, mask in enumerate(masks):
+        out[:, 1 + k] = np.where(mask, b, a)
+        if second_order:
+            out[:, 1 + len(masks) + k] = np.where(mask, a, b)
+    out[:, -1] = b
+    return np.asarray(scale_samples(out.reshape(n * size, d), problem), dtype=np.float64)
+
+
 def _unit_design(study: Study) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.object_]]:
     d = len(study.varying)
     n = study.samples or 0  # a grid has no sample count
     seed = design_seed(study)
     if study.design == "sobol":
-        from SALib.sample import sobol as salib_sobol
-
-        unit = salib_sobol.sample(salib_problem(study), n, calc_second_order=study.second_order, scramble=True,
-                                  seed=seed)
+        unit = saltelli_sample(salib_problem(study), n, second_order=study.second_order, seed=seed)
         g = len(study.factors)
         roles = ["A"] + [f"AB{k}" for k in range(g)] + ([f"BA{k}" for k in range(g)] if study.second_order else [])
         roles.append("B")

@@ -93,3 +93,24 @@ def test_seeds_are_distinct_nonzero_and_stable():
     per = sample_seeds(s, np.arange(5))
     assert len(set(per.tolist())) == 5
     assert np.array_equal(per[2:3], sample_seeds(s, np.array([2])))
+
+
+@pytest.mark.parametrize("factors, groups, second_order, n", [
+    (3, None, False, 64), (3, None, True, 128), (4, ["a", "a", "b", "c"], True, 32),
+    (5, ["g1", "g2", "g1", "g3", "g2"], False, 16), (2, ["x0", "x1"], True, 8)])
+def test_saltelli_sample_is_salibs_sobol_sample(factors, groups, second_order, n):
+    """The vectorised Saltelli matrix equals SALib's sobol.sample element for element (groups, both orders)."""
+    import warnings
+
+    from SALib.sample import sobol as salib_sobol
+
+    from gearuq.study.sampling import saltelli_sample
+
+    problem = {"num_vars": factors, "names": [f"x{i}" for i in range(factors)], "bounds": [[0, 1]] * factors}
+    if groups:
+        problem["groups"] = groups
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = salib_sobol.sample(problem, n, calc_second_order=second_order, scramble=True, seed=11)
+    ours = saltelli_sample(problem, n, second_order=second_order, seed=11)
+    assert ours.shape == ref.shape and np.array_equal(ours, ref)
