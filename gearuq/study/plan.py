@@ -29,10 +29,19 @@ from .sampling import Design, build_design, sample_seeds
 from .schedulers import MAX_WORKERS, Patience, check_scheduler
 from .schema import SCHEDULER_WORDS, Study
 
-__all__ = ["Plan", "plan_study", "pilot_design"]
+__all__ = ["Plan", "plan_study", "pilot_design", "suggested_chunk"]
 
-STARTUP_S = 2.0  # interpreter, imports, design
-CLUSTER_S = 2.5  # LocalCluster start and warm-up of the workers
+STARTUP_S = 1.5  # interpreter, imports
+# The costs that grow with the study, measured on the 2-core machine of the project (benchmarks/scale.py: 131,072
+# and 1,048,576 evaluations of a cheap model, so that only the study layer is timed):
+DESIGN_S_PER_EVALUATION = 5.9e-6  # the design and the archive's template (setup: 2.2 s at 131,072, 7.6 s at 1M)
+WRITE_S_PER_EVALUATION = 5e-6  # the evaluation phase beyond the model: results' transfer, archive writes, hashes
+WRITE_S_PER_CHUNK = 0.04  # ... and per chunk (a task's round trip; a dozen zarr chunk files, each put atomically)
+CLUSTER_S = 2.5  # LocalCluster start and warm-up of the workers (once per run: the rounds share it)
+ANALYSIS_S = 1.0  # one analysis' fixed cost (imports, the Dataset, the atomic commit)
+SOBOL_S_PER_BLOCK = 1.2e-5  # per output and base sample at 1000 resamples (S1, ST, S2, convergence levels)
+SECOND_OPINION_S_PER_BLOCK = 8.5e-5  # per output and block (at most SECOND_OPINION_MAX_BLOCKS), 200 resamples
+TASK_SECONDS = (0.2, 60.0)  # a chunk's evaluation outside this range: plan suggests another chunk_size
 PARALLEL_EFFICIENCY = 0.9
 PILOT_SECONDS = 2.0  # timed batches until about this long (at least MIN_BATCHES of them)
 BATCH_SECONDS = 1.0  # the longest timed batch, when the pilot's size is not given
@@ -64,10 +73,11 @@ class Plan:
                f"scheduler        {self.scheduler}, {self.workers} worker(s)"]
         if self.pilot_samples:
             out += [f"pilot batch      {self.pilot_samples} samples of the design, timed {self.batches} times: "
-                    f"{1e3 * self.per_sample_s:.2f} ms per sample on one core (fastest batch; first call, loading or "
+                    f"{1e3 * self.per_sample_s:.3g} ms per sample on one core (fastest batch; first call, loading or "
                     f"compiling kernels: {self.first_call_s:.1f} s)",
                     f"estimated time   {self.wall_s:.0f} s end to end (evaluation {self.evaluation_s:.0f} s, analysis "
-                    f"{self.analysis_s:.0f} s, start-up{' and cluster' if self.scheduler == 'local' else ''} "
+                    f"{self.analysis_s:.0f} s, start-up and design"
+                    f"{' and cluster' if self.scheduler == 'local' else ''} "
                     f"{self.wall_s - self.evaluation_s - self.analysis_s:.0f} s)"]
         else:
             out += [f"pilot batch      none: the model is a user entry point ({self.model}); `plan --pilot` times it "
@@ -138,18 +148,39 @@ def plan_study(study: Study, *, pilot: int | None = None, workers: int | None = 
     evaluation = wall = float("nan")
     analysis = 0.0
     if study.design == "sobol":
-        analysis = len(study.outputs) * 0.3 * (study.analysis.resamples / 1000) * max((study.samples or 0) / 1024, 0.1)
+        from .sensitivity.sobol import SECOND_OPINION_MAX_BLOCKS
+
+        blocks = int(study.samples or 0)
+        analysis = ANALYSIS_S + len(study.outputs) * SOBOL_S_PER_BLOCK * blocks * study.analysis.resamples / 1000
+        if study.analysis.second_opinion != "none":
+            analysis += len(study.outputs) * SECOND_OPINION_S_PER_BLOCK * min(blocks, SECOND_OPINION_MAX_BLOCKS)
     elif study.design == "morris":
         analysis = 0.1 * len(study.outputs)
     if run_model:
         first, per, batch, batches = _pilot(study, model, pilot or 0)
-        evaluation = n * per / (effective * (PARALLEL_EFFICIENCY if effective > 1 else 1.0))
-        wall = STARTUP_S + (CLUSTER_S if sched == "local" else 0.0) + evaluation + analysis
+        evaluation = n * per / (effective * (PARALLEL_EFFICIENCY if effective > 1 else 1.0)) + \
+            n * WRITE_S_PER_EVALUATION + math.ceil(n / chunk) * WRITE_S_PER_CHUNK
+        wall = STARTUP_S + n * DESIGN_S_PER_EVALUATION + (CLUSTER_S if sched == "local" else 0.0) + evaluation + \
+            analysis
+        task = chunk * per
+        if sched != "synchronous" and not TASK_SECONDS[0] <= task <= TASK_SECONDS[1] and per > 0:
+            warnings.append(f"a chunk of {chunk} samples takes about {task:.3g} s: [execution] chunk_size = "
+                            f"{suggested_chunk(per, n, effective)} gives tasks of about 1 s (Dask's cost per task "
+                            f"is milliseconds; a lost worker costs its task)")
     coords = model.output_coords()
     per_sample_values = sum(int(np.prod([len(coords[d]) for d in v.dims])) for v in model.outputs().values())
     per_sample_bytes = 8 * (per_sample_values + 2 * len(study.inputs) + 3) + 1 + 40  # + status, strings
     return Plan(n, math.ceil(n / chunk), chunk, w, sched, batch, first, per, evaluation, analysis, wall,
                 per_sample_bytes * n, batches, model.reference, warnings)
+
+
+def suggested_chunk(per_sample_s: float, evaluations: int, workers: int) -> int:
+    """A chunk size (a power of two, 16 to 65536) whose tasks take about a second on one core, with at least four
+    chunks per worker when the study has that many samples: from the pilot's cost per sample."""
+    size = 1 << max(4, min(16, int(round(math.log2(max(1.0 / max(per_sample_s, 1e-9), 1.0))))))
+    while size > 16 and evaluations / size < 4 * workers:
+        size //= 2
+    return size
 
 
 def _pilot(study: Study, model: Any, size: int) -> tuple[float, float, int, int]:

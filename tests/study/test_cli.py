@@ -497,3 +497,23 @@ def test_the_fuzz_reached_every_command_and_both_outcomes():
         pytest.skip("run with the fuzz (same module)")
     assert {0, 2} <= FUZZ_SEEN["codes"], FUZZ_SEEN
     assert {c for c, _ in FUZZ_SEEN["commands"]} >= set(WORDS[:9]), FUZZ_SEEN["commands"]
+
+
+def test_plan_suggests_a_chunk_size_from_its_pilot(write_study):
+    """Tasks of about a second from the pilot's cost per sample: a 2 ms model in chunks of 8 (16 ms tasks) is told
+    512 (1 s); a microsecond model at 1M evaluations gets 65536, capped to keep 4 chunks per worker on small runs."""
+    import re
+
+    from gearuq.study.plan import plan_study, suggested_chunk
+    from gearuq.study.schema import load_study
+
+    assert suggested_chunk(2e-3, 1_000_000, 2) == 512
+    assert suggested_chunk(1e-6, 1_048_576, 2) == 65536
+    assert suggested_chunk(1e-6, 65536, 2) == 8192  # 8 chunks for 2 workers
+    assert suggested_chunk(10.0, 1000, 2) == 16  # the smallest
+    path = write_study(user_study_text(name="busy", samples=4096, model="busy", chunk=8, scheduler="local"))
+    plan = plan_study(load_study(path), pilot=0)
+    hint = [w for w in plan.warnings if "chunk_size" in w]
+    assert hint and "chunk of 8 samples" in hint[0], plan.warnings
+    size = int(re.search(r"chunk_size = (\d+)", hint[0]).group(1))
+    assert 0.5 <= size * plan.per_sample_s <= 2.0, (size, plan.per_sample_s)  # a power of two near 1 s
