@@ -306,17 +306,25 @@ class _Loop:
                     yield from self._submit(unit)
 
     def _sleep(self) -> None:
-        """Wait until a future changes state, at most ``poll`` seconds (wait() is only a bounded sleep here)."""
-        from dask.distributed import wait
+        """Wait until a future changes state, at most ``poll`` seconds (only a bounded sleep here).
+
+        On this session's client: ``dask.distributed.wait`` uses the *default* client, and the run's client is not
+        one (``set_as_default=False``), so it raised at once and the loop spun, about 12,000 passes a second that
+        took half a core from the workers (the model ran 1.5 times slower inside two workers than in two plain
+        processes; benchmarks/dask_overhead.py)."""
+        from distributed.client import _wait
 
         pending = [f for f in self.jobs if f.status == "pending"]
         if not pending:
             time.sleep(min(self.patience.poll, 0.2))
             return
+        t0 = time.monotonic()
         try:
-            wait(pending, timeout=self.patience.poll, return_when="FIRST_COMPLETED")
+            self.client.sync(_wait, pending, timeout=self.patience.poll, return_when="FIRST_COMPLETED",
+                             callback_timeout=self.patience.poll + self.patience.rpc)
         except Exception:  # noqa: BLE001, S110 - timeout, a cancelled future, a closed client: sorted out below
-            pass
+            if time.monotonic() - t0 < 0.01:  # it failed at once (a closed client): never spin
+                time.sleep(0.05)
 
     def _collect(self) -> Iterator[tuple[Task, ChunkResult]]:
         """Sort out every future by its state; fetch finished results (at most one fetch may time out)."""
