@@ -80,17 +80,17 @@ def main() -> int:
         hw = float(np.nanmax(np.concatenate([ds[f"{k}_halfwidth"].sel(output=o).values for k in ("S1", "ST")])))
         need = int(np.max(np.concatenate([ds[f"{k}_needed_samples"].sel(output=o).values for k in ("S1", "ST")])))
         print(f"| {o} | {hw:.3g} | {'yes' if hw <= target else 'no'} | {max(need, 1) if hw > target else n} |")
-    # what fits the target time: the measured run, plus each further round's new evaluations at the measured rate,
-    # its cluster start, and its analysis (which grows about linearly with N)
+    # what fits the target time: the measured run, plus each further round's new evaluations at the measured rate
+    # and its analysis (which grows about linearly with N); the rounds share one cluster (started once per run)
     per_base = study.evaluations_per_base_sample
     rounds = ds.attrs.get("convergence_rounds", []) or [{"samples": n}]
-    per_round_cluster = timing.get("cluster_start", 0.0) / len(rounds)
     analysis_per_base = timing["analysis"] / sum(int(r["samples"]) for r in rounds)
+    print(f"cluster starts in the last run: {ds.attrs['runs'][-1].get('cluster_starts')} ({len(rounds)} rounds)")
     best, n_try, cost = n, n, statistics.median(walls)
     while cost <= args.target_seconds:
         best = n_try
         n_try *= 2
-        cost += per_base * (n_try - n_try // 2) / rate + per_round_cluster + analysis_per_base * n_try
+        cost += per_base * (n_try - n_try // 2) / rate + analysis_per_base * n_try
     first = int(study.samples or 0)
     if statistics.median(walls) > args.target_seconds:
         print(f"\nthe main job as declared takes longer than {args.target_seconds:g} s: lower max_evaluations")
