@@ -75,6 +75,13 @@ def snapshot(archive: Path) -> dict[str, str]:
             if isinstance(doc["attributes"].get("extensions"), list):  # when each extension was made
                 doc["attributes"]["extensions"] = [{k: v for k, v in e.items() if k != "at"}
                                                    for e in doc["attributes"]["extensions"]]
+            if isinstance(doc["attributes"].get("convergence_rounds"), list):  # when each round ended, its seconds
+                timed = ("at", "run_seconds")
+                doc["attributes"]["convergence_rounds"] = [{k: v for k, v in r.items() if k not in timed}
+                                                           for r in doc["attributes"]["convergence_rounds"]]
+            if isinstance(doc["attributes"].get("convergence_stop"), dict):  # when the rounds stopped
+                doc["attributes"]["convergence_stop"] = {k: v for k, v in doc["attributes"]["convergence_stop"].items()
+                                                         if k != "at"}
             out[rel] = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
         else:
             out[rel] = hashlib.sha256(f.read_bytes()).hexdigest()
