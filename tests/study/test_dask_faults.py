@@ -89,7 +89,9 @@ def test_local_workers_killed_at_random_moments_never_hang_a_run(tmp_path):
     failed with the reason; a final --resume gives the archive of an undisturbed run."""
     fig = Figures("random kills of local workers")
     study = study_file(tmp_path, "local")
-    env = {**ENV, "GEARUQ_TEST_DELAY": "0.15", "GEARUQ_NO_WORKER_TIMEOUT": "20"}
+    # 0.4 s per chunk: a run lasts long enough for the killer (a kill every 0.2-1.2 s, of a worker older than 1 s)
+    # to land about two kills per run now that the run loop no longer spins (it made every run slower)
+    env = {**ENV, "GEARUQ_TEST_DELAY": "0.4", "GEARUQ_NO_WORKER_TIMEOUT": "20"}
     t0 = time.monotonic()
     pilot = subprocess.run([sys.executable, "-m", "gearuq", "run", str(study), "--out", str(tmp_path / "ref"),
                             "--quiet"], env=env, cwd=ROOT, capture_output=True, text=True, timeout=_timing.bound(120))
