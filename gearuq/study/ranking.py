@@ -234,8 +234,10 @@ def rounds_lines(attrs: Any) -> list[str]:
     if not rounds or not stop or stop.get("reason") == "fixed":
         return []
     target = stop.get("target_halfwidth")
+    budget = [f"{stop['max_evaluations']} evaluations" if stop.get("max_evaluations") else "",
+              f"{stop['max_wall_time']} s" if stop.get("max_wall_time") else ""]
     lines = [f"convergence rounds (target half-width {fmt(float(target)) if target is not None else '?'}, budget "
-             f"{stop.get('max_evaluations') or '-'} evaluations, {stop.get('max_wall_time') or '-'} s):"]
+             f"{' and '.join(b for b in budget if b) or 'none'}):"]
     for r in rounds:
         hw = r.get("max_halfwidth")
         lines.append(f"  N = {r['samples']:>7} ({r['evaluations']:>8} evaluations): largest half-width "
