@@ -30,46 +30,13 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
+from _memory import MemoryWatch  # benchmarks/ (the script's folder is on sys.path)
+
 ROOT = Path(__file__).resolve().parents[1]
 GIB = 2**30
-
-
-class MemoryWatch:
-    """Peak of the summed resident memory of a process and all its descendants (sampled at 20 Hz)."""
-
-    def __init__(self, pid: int) -> None:
-        import psutil
-
-        self.proc = psutil.Process(pid)
-        self.peak = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        import psutil
-
-        while not self._stop.is_set():
-            try:
-                total = 0
-                for p in [self.proc] + self.proc.children(recursive=True):
-                    try:
-                        total += p.memory_info().rss
-                    except psutil.Error:
-                        pass
-                self.peak = max(self.peak, total)
-            except psutil.Error:
-                pass
-            time.sleep(0.05)
-
-    def stop(self) -> int:
-        self._stop.set()
-        self._thread.join()
-        return self.peak
 
 
 def study_text(samples: int, chunk: int, name: str) -> str:
