@@ -6,6 +6,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -50,21 +51,22 @@ def _g(v: float) -> str:
     return f"{v:g}"
 
 
-class ValueType:
+class ValueType(ABC):
     """A key's type and allowed values: :meth:`check` a value, :attr:`doc` and :meth:`allowed_doc` describe it,
     :meth:`json_schema` gives it to editors."""
 
     doc = ""
 
+    @abstractmethod
     def check(self, key: str, v: Any, bad: Report) -> Any:
         """``v`` as checked (INVALID after reporting the problem with ``bad``)."""
-        raise NotImplementedError
 
     def allowed_doc(self) -> str:
         return ""
 
+    @abstractmethod
     def json_schema(self) -> dict[str, Any]:
-        raise NotImplementedError
+        """The JSON Schema of the value (for editors)."""
 
 
 @dataclass(frozen=True)
