@@ -287,9 +287,7 @@ def _label(ds: xr.Dataset, study: Study, n_base: int, seed: int) -> None:
         "confidence_level": level, "resamples": a.resamples, "estimator": ESTIMATOR,
         "transform": transform_attribute({str(o): a.transform_of(str(o)) for o in ds["output"].values}),
         "base_samples": n_base, "bootstrap_seed": seed, "halfwidth_definition": HALFWIDTH_DEFINITION,
-        "on_failure": a.on_failure, "second_order": int(study.second_order)}
-    if a.target_halfwidth is not None:
-        settings["target_halfwidth"] = a.target_halfwidth
+        "on_failure": a.on_failure, "second_order": int(study.second_order), "target_halfwidth": a.target_halfwidth}
     text = {
         "S1": "first-order Sobol' index of the analysed quantity (coordinate quantity)",
         "ST": "total Sobol' index of the analysed quantity (coordinate quantity)",
