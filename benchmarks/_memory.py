@@ -1,9 +1,11 @@
-"""The peak memory of a benchmarked process and all its descendants (shared by run.py and scale.py)."""
+"""Peak memory of a benchmarked process and its descendants, and a command run under that watch (run.py, scale.py)."""
 
 from __future__ import annotations
 
+import subprocess
 import threading
 import time
+from pathlib import Path
 
 
 class MemoryWatch:
@@ -39,3 +41,17 @@ class MemoryWatch:
         self._stop.set()
         self._thread.join()
         return self.peak
+
+
+def watched(cmd: list[str], env: dict[str, str], cwd: Path) -> tuple[float, int, str]:
+    """Run ``cmd`` in ``cwd``: its wall time [s], the peak memory of it and its descendants [bytes], its stdout
+    (RuntimeError unless it exits 0 or 3, gearuq's "some samples not ok")."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    watch = MemoryWatch(proc.pid)
+    out, err = proc.communicate()
+    wall = time.perf_counter() - t0
+    peak = watch.stop()
+    if proc.returncode not in (0, 3):
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {err[-3000:]}")
+    return wall, peak, out

@@ -31,7 +31,7 @@ import tempfile
 import time
 
 import numpy as np
-from _memory import MemoryWatch  # benchmarks/ (the script's folder is on sys.path)
+from _memory import watched  # benchmarks/ (the script's folder is on sys.path)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -65,14 +65,7 @@ def dgemm_rate(threads: int | None) -> float:
 def main_job(out: pathlib.Path, env: dict[str, str]) -> dict:
     """One end-to-end run of the main job as a user runs it; wall time, peak memory, phases."""
     cmd = [sys.executable, "-m", "gearuq", "run", str(STUDY), "--out", str(out), "--quiet", "--force"]
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    watch = MemoryWatch(proc.pid)
-    _, err = proc.communicate()
-    wall = time.perf_counter() - t0
-    peak = watch.stop()
-    if proc.returncode not in (0, 3):
-        raise RuntimeError(f"main job failed ({proc.returncode}): {err[-2000:]}")
+    wall, peak, _ = watched(cmd, env, ROOT)
     import zarr
 
     g = zarr.open_group(out / "sobol.zarr", mode="r")

@@ -27,13 +27,12 @@ import os
 import re
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from _memory import MemoryWatch  # benchmarks/ (the script's folder is on sys.path)
+from _memory import watched  # benchmarks/ (the script's folder is on sys.path)
 
 ROOT = Path(__file__).resolve().parents[1]
 GIB = 2**30
@@ -50,18 +49,6 @@ def study_text(samples: int, chunk: int, name: str) -> str:
     text = re.sub(r"(?m)^(target_halfwidth|max_evaluations|max_wall_time) = .*$", "", text)
     text = text.replace("[execution]\n", f"[execution]\nmax_evaluations = {8 * samples}\n", 1)
     return text
-
-
-def watched(cmd: list[str], env: dict[str, str]) -> tuple[float, int, str]:
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    watch = MemoryWatch(proc.pid)
-    out, err = proc.communicate()
-    wall = time.perf_counter() - t0
-    peak = watch.stop()
-    if proc.returncode not in (0, 3):
-        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {err[-3000:]}")
-    return wall, peak, out
 
 
 def use_surrogate() -> None:
@@ -125,7 +112,7 @@ def main() -> int:
             shutil.rmtree(out)
         how = ["-m", "gearuq"] if chain else [str(Path(__file__).resolve()), "--drive"]
         wall, peak, _ = watched([sys.executable, *how, "run", str(path), "--out", str(out), "--quiet",
-                                 "--workers", str(args.workers)], env)
+                                 "--workers", str(args.workers)], env, ROOT)
         walls.append(wall)
         peaks.append(peak)
         print(f"  run {k + 1}: {wall:.1f} s end to end, peak memory {peak / GIB:.2f} GiB over all processes "
@@ -140,7 +127,7 @@ def main() -> int:
           f" the plan itself took {plan_s:.1f} s); peak memory {max(peaks) / GIB:.2f} GiB")
     print("  phases [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in record["timing"].items())
           + f"; cluster starts {record.get('cluster_starts')}")
-    a_wall, a_peak, _ = watched([sys.executable, "-m", "gearuq", "analyse", str(archive)], env)
+    a_wall, a_peak, _ = watched([sys.executable, "-m", "gearuq", "analyse", str(archive)], env, ROOT)
     print(f"analysis alone (gearuq analyse: S1, ST, S2, 1000 resamples, convergence, PAWN): {a_wall:.1f} s end to "
           f"end, peak memory {a_peak / GIB:.2f} GiB")
     files = sum(len(f) for _, _, f in os.walk(archive))
