@@ -144,7 +144,8 @@ _CROSS_M1 = _CROSS_D1 + 1
 _CROSS_LO = _CROSS_M1 + 1
 _CROSS_HI = _CROSS_LO + 1
 _REC = _CROSS_HI + 1  # the values recorded at the sub-step start (N_RECORDS rows)
-_ROWS = _REC + N_RECORDS
+_F_STAGE = _REC + N_RECORDS  # the mesh force at the current RK4 stage, for the DOFs off the line of action
+_ROWS = _F_STAGE + 1
 
 
 @inline_jitable
@@ -167,15 +168,20 @@ def _deflections(p: float, y1: float, y2: float, vp: float, vy1: float, vy2: flo
 
 
 @inline_jitable
-def _accelerations(mode: float, k: float, c: float, d: float, dd: float, db: float, ddb: float, mu: float, phi: float,
-                   kb: float, cb1: float, cb2: float, Fs: float, im1: float, im2: float, ime: float, y1: float,
-                   y2: float, x1: float, x2: float, vy1: float, vy2: float, vx1: float,
-                   vx2: float) -> tuple[float, float, float, float, float, float]:
-    """The mesh force of the piece ``mode`` and the five accelerations of the equations of motion [spec 6]."""
+def _accelerations(mode: float, k: float, c: float, d: float, dd: float, db: float, ddb: float, kb: float,
+                   cb1: float, cb2: float, Fs: float, im1: float, im2: float, ime: float, y1: float, y2: float,
+                   vy1: float, vy2: float) -> tuple[float, float, float, float]:
+    """The mesh force of the piece ``mode`` and the three line-of-action accelerations [spec 6]."""
     F = force(mode, k, c, d, dd, db, ddb)
+    return F, (-cb1 * vy1 - kb * y1 - F) * im1, (-cb2 * vy2 - kb * y2 + F) * im2, (Fs - F) * ime
+
+
+@inline_jitable
+def _lateral_accelerations(F: float, mu: float, phi: float, kb: float, cb1: float, cb2: float, im1: float,
+                           im2: float, x1: float, x2: float, vx1: float, vx2: float) -> tuple[float, float]:
+    """The accelerations off the line of action, driven by the friction force F_f = mu phi F [spec 6]."""
     Ff = mu * phi * F
-    return (F, (-cb1 * vy1 - kb * y1 - F) * im1, (-cb2 * vy2 - kb * y2 + F) * im2, (Fs - F) * ime,
-            (-cb1 * vx1 - kb * x1 - Ff) * im1, (-cb2 * vx2 - kb * x2 + Ff) * im2)
+    return (-cb1 * vx1 - kb * x1 - Ff) * im1, (-cb2 * vx2 - kb * x2 + Ff) * im2
 
 
 @inline_jitable
@@ -212,13 +218,14 @@ def lane_blocks(array: Array) -> Array:
 @numba.njit(cache=True, error_model="numpy")
 def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array,
                     h_sub: Array, phase_span: Array, record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array,
-                    z0: Array, n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, uniform: Array,
-                    stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
+                    z0: Array, n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, lateral: bool,
+                    uniform: Array, stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
     """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, plus ``tab`` and ``par`` as lane
     blocks (:func:`lane_blocks`): ``tab_lanes`` (blocks, 3 n_sub x N_TABLE_FIELDS x LANES), ``par_lanes``
     (blocks, N_PARAMETERS x LANES). Fills ``uniform`` and ``stats``.
 
-    Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane, a fifth checks for a
+    Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane (each followed by a loop
+    for the DOFs off the line of action, which runs over no lanes without ``lateral``), a fifth checks for a
     switch and adds the statistics; then the lanes that leave their piece are refined one by one
     (:func:`refine_substep`, the scalar code), and the few steps whose deflection crosses zero get their
     share of negative time. Each lane does the arithmetic of the numpy path, in the same order.
@@ -228,9 +235,10 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
     z1n = sin1.shape[0]
     z2n = sin2.shape[0]
     nl = par_lanes.shape[1] // N_PARAMETERS  # == LANES, not a compile-time constant: loops vectorised, not unrolled
+    n_lateral = nl if lateral else 0  # a loop of its own, not a branch in the lane loops (which stop vectorising)
     w1 = par[0, PINION_ANGULAR_FREQUENCY]
     w2 = par[0, GEAR_ANGULAR_FREQUENCY]
-    W = np.empty(_ROWS * LANES)
+    W = np.zeros(_ROWS * LANES)  # zeros: without ``lateral`` the x rows are never written, only copied
     work = np.empty((WORK_ROWS, N_STATE))
     zbuf = np.empty(N_STATE)
     ztrial = np.empty(N_STATE)
@@ -272,13 +280,9 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                     y1 = W[(_Z + Y1) * LANES + l]
                     y2 = W[(_Z + Y2) * LANES + l]
                     p = W[(_Z + P) * LANES + l]
-                    x1 = W[(_Z + X1) * LANES + l]
-                    x2 = W[(_Z + X2) * LANES + l]
                     vy1 = W[(_Z + VY1) * LANES + l]
                     vy2 = W[(_Z + VY2) * LANES + l]
                     vp = W[(_Z + VP) * LANES + l]
-                    vx1 = W[(_Z + VX1) * LANES + l]
-                    vx2 = W[(_Z + VX2) * LANES + l]
                     mode = W[_MODE * LANES + l]
                     switches = W[(_ST + CONTACT_SWITCHES) * LANES + l]
                     el, eld, eldd = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
@@ -289,9 +293,8 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                             mode = new
                             if keep:
                                 switches += 1.0
-                    F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1, cb2, Fs,
-                                                               im1, im2, ime,
-                                                               y1, y2, x1, x2, vy1, vy2, vx1, vx2)
+                    F, ay1, ay2, ap = _accelerations(mode, k, c, d, dd, db, ddb, kb, cb1, cb2, Fs, im1, im2, ime,
+                                                     y1, y2, vy1, vy2)
                     W[_MODE * LANES + l] = mode
                     W[(_ST + CONTACT_SWITCHES) * LANES + l] = switches
                     W[_D_A * LANES + l] = d
@@ -306,22 +309,33 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                     W[(_K + Y1) * LANES + l] = 0.0 + 1.0 * vy1
                     W[(_K + Y2) * LANES + l] = 0.0 + 1.0 * vy2
                     W[(_K + P) * LANES + l] = 0.0 + 1.0 * vp
-                    W[(_K + X1) * LANES + l] = 0.0 + 1.0 * vx1
-                    W[(_K + X2) * LANES + l] = 0.0 + 1.0 * vx2
                     W[(_K + VY1) * LANES + l] = 0.0 + 1.0 * ay1
                     W[(_K + VY2) * LANES + l] = 0.0 + 1.0 * ay2
                     W[(_K + VP) * LANES + l] = 0.0 + 1.0 * ap
-                    W[(_K + VX1) * LANES + l] = 0.0 + 1.0 * ax1
-                    W[(_K + VX2) * LANES + l] = 0.0 + 1.0 * ax2
                     f = 0.5 * h
                     W[(_S + Y1) * LANES + l] = y1 + f * vy1
                     W[(_S + Y2) * LANES + l] = y2 + f * vy2
                     W[(_S + P) * LANES + l] = p + f * vp
-                    W[(_S + X1) * LANES + l] = x1 + f * vx1
-                    W[(_S + X2) * LANES + l] = x2 + f * vx2
                     W[(_S + VY1) * LANES + l] = vy1 + f * ay1
                     W[(_S + VY2) * LANES + l] = vy2 + f * ay2
                     W[(_S + VP) * LANES + l] = vp + f * ap
+                    W[_F_STAGE * LANES + l] = F
+                f = 0.5 * h
+                for l in range(n_lateral):  # the DOFs off the line of action (no lanes without lateral)
+                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                    phi = tl[(q * N_TABLE_FIELDS + FRICTION_SHARE) * LANES + l]
+                    F = W[_F_STAGE * LANES + l]
+                    x1 = W[(_Z + X1) * LANES + l]
+                    x2 = W[(_Z + X2) * LANES + l]
+                    vx1 = W[(_Z + VX1) * LANES + l]
+                    vx2 = W[(_Z + VX2) * LANES + l]
+                    ax1, ax2 = _lateral_accelerations(F, mu, phi, kb, cb1, cb2, im1, im2, x1, x2, vx1, vx2)
+                    W[(_K + X1) * LANES + l] = 0.0 + 1.0 * vx1
+                    W[(_K + X2) * LANES + l] = 0.0 + 1.0 * vx2
+                    W[(_K + VX1) * LANES + l] = 0.0 + 1.0 * ax1
+                    W[(_K + VX2) * LANES + l] = 0.0 + 1.0 * ax2
+                    W[(_S + X1) * LANES + l] = x1 + f * vx1
+                    W[(_S + X2) * LANES + l] = x2 + f * vx2
                     W[(_S + VX1) * LANES + l] = vx1 + f * ax1
                     W[(_S + VX2) * LANES + l] = vx2 + f * ax2
                 for stage in range(2):
@@ -338,57 +352,63 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                         sy1 = W[(_S + Y1) * LANES + l]
                         sy2 = W[(_S + Y2) * LANES + l]
                         sp = W[(_S + P) * LANES + l]
-                        sx1 = W[(_S + X1) * LANES + l]
-                        sx2 = W[(_S + X2) * LANES + l]
                         svy1 = W[(_S + VY1) * LANES + l]
                         svy2 = W[(_S + VY2) * LANES + l]
                         svp = W[(_S + VP) * LANES + l]
-                        svx1 = W[(_S + VX1) * LANES + l]
-                        svx2 = W[(_S + VX2) * LANES + l]
                         mode = W[_MODE * LANES + l]
                         el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
                         d, dd, db, ddb = _deflections(sp, sy1, sy2, svp, svy1, svy2, e, ed, el, eld, bl, ew, ewd)
-                        F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1,
-                                                                   cb2, Fs, im1, im2, ime,
-                                                                   sy1, sy2, sx1, sx2, svy1, svy2, svx1, svx2)
+                        F, ay1, ay2, ap = _accelerations(mode, k, c, d, dd, db, ddb, kb, cb1, cb2, Fs, im1, im2,
+                                                         ime, sy1, sy2, svy1, svy2)
                         ky1 = W[(_K + Y1) * LANES + l] + weight * svy1
                         ky2 = W[(_K + Y2) * LANES + l] + weight * svy2
                         kp = W[(_K + P) * LANES + l] + weight * svp
-                        kx1 = W[(_K + X1) * LANES + l] + weight * svx1
-                        kx2 = W[(_K + X2) * LANES + l] + weight * svx2
                         kvy1 = W[(_K + VY1) * LANES + l] + weight * ay1
                         kvy2 = W[(_K + VY2) * LANES + l] + weight * ay2
                         kvp = W[(_K + VP) * LANES + l] + weight * ap
-                        kvx1 = W[(_K + VX1) * LANES + l] + weight * ax1
-                        kvx2 = W[(_K + VX2) * LANES + l] + weight * ax2
                         y1 = W[(_Z + Y1) * LANES + l]
                         y2 = W[(_Z + Y2) * LANES + l]
                         p = W[(_Z + P) * LANES + l]
-                        x1 = W[(_Z + X1) * LANES + l]
-                        x2 = W[(_Z + X2) * LANES + l]
                         vy1 = W[(_Z + VY1) * LANES + l]
                         vy2 = W[(_Z + VY2) * LANES + l]
                         vp = W[(_Z + VP) * LANES + l]
-                        vx1 = W[(_Z + VX1) * LANES + l]
-                        vx2 = W[(_Z + VX2) * LANES + l]
                         W[(_K + Y1) * LANES + l] = ky1
                         W[(_K + Y2) * LANES + l] = ky2
                         W[(_K + P) * LANES + l] = kp
-                        W[(_K + X1) * LANES + l] = kx1
-                        W[(_K + X2) * LANES + l] = kx2
                         W[(_K + VY1) * LANES + l] = kvy1
                         W[(_K + VY2) * LANES + l] = kvy2
                         W[(_K + VP) * LANES + l] = kvp
-                        W[(_K + VX1) * LANES + l] = kvx1
-                        W[(_K + VX2) * LANES + l] = kvx2
                         W[(_S + Y1) * LANES + l] = y1 + f * svy1
                         W[(_S + Y2) * LANES + l] = y2 + f * svy2
                         W[(_S + P) * LANES + l] = p + f * svp
-                        W[(_S + X1) * LANES + l] = x1 + f * svx1
-                        W[(_S + X2) * LANES + l] = x2 + f * svx2
                         W[(_S + VY1) * LANES + l] = vy1 + f * ay1
                         W[(_S + VY2) * LANES + l] = vy2 + f * ay2
                         W[(_S + VP) * LANES + l] = vp + f * ap
+                        W[_F_STAGE * LANES + l] = F
+                    for l in range(n_lateral):  # the DOFs off the line of action (no lanes without lateral)
+                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                        phi = tl[(q * N_TABLE_FIELDS + FRICTION_SHARE) * LANES + l]
+                        F = W[_F_STAGE * LANES + l]
+                        sx1 = W[(_S + X1) * LANES + l]
+                        sx2 = W[(_S + X2) * LANES + l]
+                        svx1 = W[(_S + VX1) * LANES + l]
+                        svx2 = W[(_S + VX2) * LANES + l]
+                        ax1, ax2 = _lateral_accelerations(F, mu, phi, kb, cb1, cb2, im1, im2, sx1, sx2, svx1,
+                                                          svx2)
+                        kx1 = W[(_K + X1) * LANES + l] + weight * svx1
+                        kx2 = W[(_K + X2) * LANES + l] + weight * svx2
+                        kvx1 = W[(_K + VX1) * LANES + l] + weight * ax1
+                        kvx2 = W[(_K + VX2) * LANES + l] + weight * ax2
+                        x1 = W[(_Z + X1) * LANES + l]
+                        x2 = W[(_Z + X2) * LANES + l]
+                        vx1 = W[(_Z + VX1) * LANES + l]
+                        vx2 = W[(_Z + VX2) * LANES + l]
+                        W[(_K + X1) * LANES + l] = kx1
+                        W[(_K + X2) * LANES + l] = kx2
+                        W[(_K + VX1) * LANES + l] = kvx1
+                        W[(_K + VX2) * LANES + l] = kvx2
+                        W[(_S + X1) * LANES + l] = x1 + f * svx1
+                        W[(_S + X2) * LANES + l] = x2 + f * svx2
                         W[(_S + VX1) * LANES + l] = vx1 + f * ax1
                         W[(_S + VX2) * LANES + l] = vx2 + f * ax2
                 # RK4 stage 4 at the end node, and the step's end state (trial rows)
@@ -402,48 +422,54 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                     sy1 = W[(_S + Y1) * LANES + l]
                     sy2 = W[(_S + Y2) * LANES + l]
                     sp = W[(_S + P) * LANES + l]
-                    sx1 = W[(_S + X1) * LANES + l]
-                    sx2 = W[(_S + X2) * LANES + l]
                     svy1 = W[(_S + VY1) * LANES + l]
                     svy2 = W[(_S + VY2) * LANES + l]
                     svp = W[(_S + VP) * LANES + l]
-                    svx1 = W[(_S + VX1) * LANES + l]
-                    svx2 = W[(_S + VX2) * LANES + l]
                     mode = W[_MODE * LANES + l]
                     el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
                     d, dd, db, ddb = _deflections(sp, sy1, sy2, svp, svy1, svy2, e, ed, el, eld, bl, ew, ewd)
-                    F, ay1, ay2, ap, ax1, ax2 = _accelerations(mode, k, c, d, dd, db, ddb, mu, phi, kb, cb1, cb2, Fs,
-                                                               im1, im2, ime,
-                                                               sy1, sy2, sx1, sx2, svy1, svy2, svx1, svx2)
+                    F, ay1, ay2, ap = _accelerations(mode, k, c, d, dd, db, ddb, kb, cb1, cb2, Fs, im1, im2, ime,
+                                                     sy1, sy2, svy1, svy2)
                     ky1 = W[(_K + Y1) * LANES + l] + weight * svy1
                     ky2 = W[(_K + Y2) * LANES + l] + weight * svy2
                     kp = W[(_K + P) * LANES + l] + weight * svp
-                    kx1 = W[(_K + X1) * LANES + l] + weight * svx1
-                    kx2 = W[(_K + X2) * LANES + l] + weight * svx2
                     kvy1 = W[(_K + VY1) * LANES + l] + weight * ay1
                     kvy2 = W[(_K + VY2) * LANES + l] + weight * ay2
                     kvp = W[(_K + VP) * LANES + l] + weight * ap
-                    kvx1 = W[(_K + VX1) * LANES + l] + weight * ax1
-                    kvx2 = W[(_K + VX2) * LANES + l] + weight * ax2
                     y1 = W[(_Z + Y1) * LANES + l]
                     y2 = W[(_Z + Y2) * LANES + l]
                     p = W[(_Z + P) * LANES + l]
-                    x1 = W[(_Z + X1) * LANES + l]
-                    x2 = W[(_Z + X2) * LANES + l]
                     vy1 = W[(_Z + VY1) * LANES + l]
                     vy2 = W[(_Z + VY2) * LANES + l]
                     vp = W[(_Z + VP) * LANES + l]
-                    vx1 = W[(_Z + VX1) * LANES + l]
-                    vx2 = W[(_Z + VX2) * LANES + l]
                     h6 = h / 6.0
                     W[(_T + Y1) * LANES + l] = y1 + h6 * ky1
                     W[(_T + Y2) * LANES + l] = y2 + h6 * ky2
                     W[(_T + P) * LANES + l] = p + h6 * kp
-                    W[(_T + X1) * LANES + l] = x1 + h6 * kx1
-                    W[(_T + X2) * LANES + l] = x2 + h6 * kx2
                     W[(_T + VY1) * LANES + l] = vy1 + h6 * kvy1
                     W[(_T + VY2) * LANES + l] = vy2 + h6 * kvy2
                     W[(_T + VP) * LANES + l] = vp + h6 * kvp
+                    W[_F_STAGE * LANES + l] = F
+                h6 = h / 6.0
+                for l in range(n_lateral):  # the DOFs off the line of action (no lanes without lateral)
+                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                    phi = tl[(q * N_TABLE_FIELDS + FRICTION_SHARE) * LANES + l]
+                    F = W[_F_STAGE * LANES + l]
+                    sx1 = W[(_S + X1) * LANES + l]
+                    sx2 = W[(_S + X2) * LANES + l]
+                    svx1 = W[(_S + VX1) * LANES + l]
+                    svx2 = W[(_S + VX2) * LANES + l]
+                    ax1, ax2 = _lateral_accelerations(F, mu, phi, kb, cb1, cb2, im1, im2, sx1, sx2, svx1, svx2)
+                    kx1 = W[(_K + X1) * LANES + l] + weight * svx1
+                    kx2 = W[(_K + X2) * LANES + l] + weight * svx2
+                    kvx1 = W[(_K + VX1) * LANES + l] + weight * ax1
+                    kvx2 = W[(_K + VX2) * LANES + l] + weight * ax2
+                    x1 = W[(_Z + X1) * LANES + l]
+                    x2 = W[(_Z + X2) * LANES + l]
+                    vx1 = W[(_Z + VX1) * LANES + l]
+                    vx2 = W[(_Z + VX2) * LANES + l]
+                    W[(_T + X1) * LANES + l] = x1 + h6 * kx1
+                    W[(_T + X2) * LANES + l] = x2 + h6 * kx2
                     W[(_T + VX1) * LANES + l] = vx1 + h6 * kvx1
                     W[(_T + VX2) * LANES + l] = vx2 + h6 * kvx2
                 if keep and record[j] >= 0:
@@ -472,18 +498,14 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                     ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
                     y1 = W[(_Z + Y1) * LANES + l]
                     p = W[(_Z + P) * LANES + l]
-                    x1 = W[(_Z + X1) * LANES + l]
                     vy1 = W[(_Z + VY1) * LANES + l]
                     vp = W[(_Z + VP) * LANES + l]
-                    vx1 = W[(_Z + VX1) * LANES + l]
                     n_y1 = W[(_T + Y1) * LANES + l]
                     n_y2 = W[(_T + Y2) * LANES + l]
                     n_p = W[(_T + P) * LANES + l]
-                    n_x1 = W[(_T + X1) * LANES + l]
                     n_vy1 = W[(_T + VY1) * LANES + l]
                     n_vy2 = W[(_T + VY2) * LANES + l]
                     n_vp = W[(_T + VP) * LANES + l]
-                    n_vx1 = W[(_T + VX1) * LANES + l]
                     mode = W[_MODE * LANES + l]
                     d_a = W[_D_A * LANES + l]
                     dd_a = W[_DD_A * LANES + l]
@@ -578,9 +600,14 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                         r = (_ST + PINION_SQUARE_INTEGRAL) * LANES + l
                         W[r] = (W[r] + (0.5 * h * (y1 * y1 + n_y1 * n_y1)
                                          + hh * 2.0 * (y1 * vy1 - n_y1 * n_vy1)) if ok else W[r])
-                        r = (_ST + PINION_X_SQUARE_INTEGRAL) * LANES + l
-                        W[r] = (W[r] + (0.5 * h * (x1 * x1 + n_x1 * n_x1)
-                                         + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1)) if ok else W[r])
+                        if lateral:
+                            x1 = W[(_Z + X1) * LANES + l]
+                            vx1 = W[(_Z + VX1) * LANES + l]
+                            n_x1 = W[(_T + X1) * LANES + l]
+                            n_vx1 = W[(_T + VX1) * LANES + l]
+                            r = (_ST + PINION_X_SQUARE_INTEGRAL) * LANES + l
+                            W[r] = (W[r] + (0.5 * h * (x1 * x1 + n_x1 * n_x1)
+                                             + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1)) if ok else W[r])
                         lo, hi = hermite_extrema(p, vp, n_p, n_vp, h)
                         r = (_ST + TRANSMISSION_ERROR_MAX) * LANES + l
                         W[r] = hi if (ok and hi > W[r]) else W[r]

@@ -134,7 +134,8 @@ def evaluate_chain(
     tables = dynamic_tables(geometry, grid, mesh, e_w, values, s, params.equivalent_mass)
     record = geometry.hunting_meshes * s.record_hunting_periods
     response = simulate(geometry, grid, tables, params, transient_meshes=s.transient_meshes, record_meshes=record,
-                        contact_loss=s.contact_loss, keep_series="deflection" in want, backend=backend)
+                        contact_loss=s.contact_loss, keep_series="deflection" in want,
+                        lateral=any(OUTPUTS[n].lateral for n in want), backend=backend)
     clock.lap("dynamics")
     # 7. features
     out: dict[str, NDArray[Any]] = response_features(response.stats, response.duration, mesh.total_force)

@@ -334,6 +334,7 @@ def simulate(
     record_meshes: int,
     contact_loss: bool = False,
     keep_series: bool = False,
+    lateral: bool = True,
     backend: str = "auto",
 ) -> DynamicResponse:
     """Integrate the dynamic model for a batch of samples and record the kept window.
@@ -350,6 +351,10 @@ def simulate(
         flank beyond backlash + e_w); the force is never tensile on the drive flank.
     keep_series : bool
         Also record the mesh force and pinion displacement at the uniform nodes.
+    lateral : bool
+        Integrate the displacements off the line of action (x1, x2), driven by the friction force. They feed
+        nothing back into the line of action, so False leaves every other result bit for bit the same and
+        only makes ``stats['pinion_x_square_integral']`` NaN (about 15 % less work for the compiled kernel).
     backend : {'auto', 'numba', 'numpy'}
         The compiled kernel, or the plain numpy path vectorised over samples (reference, slow).
     """
@@ -378,7 +383,8 @@ def simulate(
         np.ascontiguousarray(h), np.ascontiguousarray(grid.end - grid.start),
         np.ascontiguousarray(grid.record), np.ascontiguousarray(jump),
         _parameter_rows(params, geometry, n), np.ascontiguousarray(_initial_state(tables, grid, params)),
-        int(transient_meshes), int(record_meshes), M, bool(contact_loss), bool(keep_series), uniform, stats,
+        int(transient_meshes), int(record_meshes), M, bool(contact_loss), bool(keep_series), bool(lateral), uniform,
+        stats,
     )
     from ._dynamics_numpy import simulate_numpy
 
@@ -394,6 +400,8 @@ def simulate(
             integrate = simulate_kernel
             lanes = (args[0], lane_blocks(args[0]), lane_blocks(args[9]))
     integrate(*lanes, *args[1:])
+    if not lateral:
+        stats[:, layout.PINION_X_SQUARE_INTEGRAL] = np.nan
     time = (transient_meshes + np.arange(n_time) / M) / fm
     return DynamicResponse(
         time=time,

@@ -31,7 +31,8 @@ class OutputInfo:
     """An output of the chain: unit (UDUNITS string), description, and its dimensions after ``sample``.
 
     ``series`` names the ``series`` request that produces it (None for the features); ``vmd``
-    names the VMD decomposition it needs (None, :data:`VMD_AS_IS` or :data:`VMD_DEMEANED`).
+    names the VMD decomposition it needs (None, :data:`VMD_AS_IS` or :data:`VMD_DEMEANED`); ``lateral``
+    says it needs the displacements off the line of action (integrated only when an output asks for them).
     """
 
     name: str
@@ -40,6 +41,7 @@ class OutputInfo:
     dims: tuple[str, ...] = ()
     series: str | None = None
     vmd: str | None = None
+    lateral: bool = False
 
     @property
     def needs_vmd(self) -> bool:
@@ -48,8 +50,8 @@ class OutputInfo:
 
 
 def _o(name: str, unit: str, long_name: str, dims: tuple[str, ...] = (), series: str | None = None,
-       vmd: str | None = None) -> tuple[str, OutputInfo]:
-    return name, OutputInfo(name, unit, long_name, dims, series, vmd)
+       vmd: str | None = None, lateral: bool = False) -> tuple[str, OutputInfo]:
+    return name, OutputInfo(name, unit, long_name, dims, series, vmd, lateral)
 
 
 OUTPUTS: dict[str, OutputInfo] = dict([
@@ -59,7 +61,8 @@ OUTPUTS: dict[str, OutputInfo] = dict([
     _o("vibration_mean", "m", "mean mesh deflection"),
     _o("pinion_displacement_max", "m", "maximum |pinion displacement along the line of action|"),
     _o("pinion_displacement_rms", "m", "RMS of the pinion displacement along the line of action"),
-    _o("pinion_displacement_x_rms", "m", "RMS of the pinion displacement off the line of action (friction)"),
+    _o("pinion_displacement_x_rms", "m", "RMS of the pinion displacement off the line of action (friction)",
+       lateral=True),
     _o("mesh_force_max", "N", "maximum dynamic mesh force"),
     _o("mesh_force_min", "N", "minimum dynamic mesh force (negative: mesh in tension, or back-flank contact "
                               "with contact loss)"),

@@ -170,3 +170,36 @@ def test_numba_kernel_and_numpy_path_agree_with_switches_and_back_flank_contact(
     for name in outs:
         assert_allclose(a[name], b[name], rtol=1e-12, atol=0.0, err_msg=name)
     assert_allclose(a["deflection"], b["deflection"], rtol=0.0, atol=1e-12 * np.abs(a["deflection"]).max())
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_the_lateral_dofs_are_integrated_only_for_the_output_that_needs_them(backend):
+    """x1, x2 feed nothing back into the line of action: leaving them out (no output asks for them) changes no
+    other output by a bit, on separating and back-flank samples; the statistic they feed is then NaN."""
+    import gearuq.physics.chain as chain
+
+    inputs = {"Ra": [3.2, 3.2, 0.8], "meshing_count": [1.5e8, 1.5e8, 0.5e8], "backlash": [1e-4, 20e-6, 1e-4]}
+    cfg = MAIN.replace(transient_meshes=10)
+    outs = ["vibration_max", "vibration_rms", "kurtosis", "mesh_force_min", "mesh_force_max", "contact_loss_fraction",
+            "back_flank_contact_fraction", "transmission_error_pp", "pinion_displacement_rms", "imf1_max"]
+    seen: list[bool] = []
+    simulate = chain.simulate
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["lateral"])
+        response = simulate(*args, **kwargs)
+        seen.append(bool(np.isnan(response.stats["pinion_x_square_integral"]).all()))
+        return response
+
+    chain.simulate = spy
+    try:
+        without = evaluate_chain(inputs, cfg, outputs=outs, series=("time",), backend=backend)
+        with_x = evaluate_chain(inputs, cfg, outputs=outs + ["pinion_displacement_x_rms"], series=("time",),
+                                backend=backend)
+    finally:
+        chain.simulate = simulate
+    assert seen == [False, True, True, False]  # asked for: integrated, finite; not asked for: left out, NaN
+    assert with_x["back_flank_contact_fraction"][1] > 0.0 and with_x["contact_loss_fraction"][0] > 0.4
+    assert np.all(with_x["pinion_displacement_x_rms"] > 0.0)
+    for name in outs + ["deflection", "mesh_force", "pinion_displacement"]:
+        np.testing.assert_array_equal(without[name], with_x[name], err_msg=name)

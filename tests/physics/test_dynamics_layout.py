@@ -52,7 +52,7 @@ def test_both_kernels_fill_every_statistic_and_agree(contact_loss, monkeypatch):
     cfg = preset("paper", contact_loss=contact_loss, transient_meshes=2)
     for backend in ("numba", "numpy"):
         evaluate_chain({"Ra": [3.2], "meshing_count": [1.5e8], "backlash": [20e-6]}, cfg,
-                       outputs=["vibration_max"], backend=backend)
+                       outputs=["vibration_max", "pinion_displacement_x_rms"], backend=backend)  # every statistic
     assert set(stats["numba"]) == set(stats["numpy"]) == set(layout.STATS)
     for name in layout.STATS:
         assert np.all(np.isfinite(stats["numba"][name])), name
