@@ -215,14 +215,30 @@ def lane_blocks(array: Array) -> Array:
     return np.ascontiguousarray(np.moveaxis(lanes, 1, -1)).reshape(blocks, -1)
 
 
+def table_lane_blocks(fields: list[Array]) -> Array:
+    """The tables as lane blocks, as :func:`lane_blocks` of their stack on a last axis would give them, but
+    written in one pass: ``fields`` are (n, n_nodes) arrays in the order of TABLE_FIELDS."""
+    n, nodes = fields[0].shape
+    blocks = -(-n // LANES)
+    full = n // LANES
+    out = np.empty((blocks, nodes, len(fields), LANES))
+    tail = np.minimum(np.arange(full * LANES, blocks * LANES), n - 1)  # the last block, padded with the last sample
+    for f, values in enumerate(fields):
+        out[:full, :, f, :] = values[:full * LANES].reshape(full, LANES, nodes).transpose(0, 2, 1)
+        if blocks > full:
+            out[full, :, f, :] = values[tail].T
+    return out.reshape(blocks, -1)
+
+
 @numba.njit(cache=True, error_model="numpy")
-def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array,
+def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array,
                     h_sub: Array, phase_span: Array, record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array,
                     z0: Array, n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, lateral: bool,
                     uniform: Array, stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
-    """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, plus ``tab`` and ``par`` as lane
-    blocks (:func:`lane_blocks`): ``tab_lanes`` (blocks, 3 n_sub x N_TABLE_FIELDS x LANES), ``par_lanes``
-    (blocks, N_PARAMETERS x LANES). Fills ``uniform`` and ``stats``.
+    """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, with the number of samples ``n`` in
+    place of ``tab``, and the tables and ``par`` also as lane blocks: ``tab_lanes`` (blocks, 3 n_sub x
+    N_TABLE_FIELDS x LANES, :func:`table_lane_blocks`), ``par_lanes`` (blocks, N_PARAMETERS x LANES,
+    :func:`lane_blocks`). Fills ``uniform`` and ``stats``.
 
     Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane (each followed by a loop
     for the DOFs off the line of action, which runs over no lanes without ``lateral``), a fifth checks for a
@@ -230,7 +246,6 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
     (:func:`refine_substep`, the scalar code), and the few steps whose deflection crosses zero get their
     share of negative time. Each lane does the arithmetic of the numpy path, in the same order.
     """
-    n = tab.shape[0]
     n_sub = h_sub.shape[0]
     z1n = sin1.shape[0]
     z2n = sin2.shape[0]
@@ -243,6 +258,7 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
     zbuf = np.empty(N_STATE)
     ztrial = np.empty(N_STATE)
     st = np.empty(N_STATS)
+    tab3 = np.empty((1, 3, N_TABLE_FIELDS))  # the three nodes of a sub-step of one lane, for the refinement
     for b in range(tab_lanes.shape[0]):
         tl = tab_lanes[b]
         pl = par_lanes[b]
@@ -627,7 +643,10 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                             ztrial[m] = W[(_T + m) * LANES + l]
                         for m in range(N_STATS):
                             st[m] = W[(_ST + m) * LANES + l]
-                        mode = refine_substep(zbuf, ztrial, int(W[_MODE * LANES + l]), tab, i, q0, h, phase_span[j],
+                        for node in range(3):
+                            for m in range(N_TABLE_FIELDS):
+                                tab3[0, node, m] = tl[((q0 + node) * N_TABLE_FIELDS + m) * LANES + l]
+                        mode = refine_substep(zbuf, ztrial, int(W[_MODE * LANES + l]), tab3, 0, 0, h, phase_span[j],
                                               basis0, par[i], keep, st, work)
                         W[_MODE * LANES + l] = mode
                         for m in range(N_STATE):
@@ -649,4 +668,4 @@ def simulate_kernel(tab: Array, tab_lanes: Array, par_lanes: Array, sin1: Array,
                     stats[i, m] = W[(_ST + m) * LANES + l]
 
 
-__all__ = ["simulate_kernel", "lane_blocks", "LANES"]
+__all__ = ["simulate_kernel", "lane_blocks", "table_lane_blocks", "LANES"]

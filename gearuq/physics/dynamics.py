@@ -45,6 +45,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -369,15 +370,15 @@ def simulate(
     s1, c1 = _long_period_basis(grid, geometry, geometry.pinion.teeth)
     s2, c2 = _long_period_basis(grid, geometry, geometry.gear.teeth)
     n_time = record_meshes * M
-    uniform = np.full((layout.N_RECORDS if keep_series else 1, n, n_time), np.nan)
+    uniform = np.empty((layout.N_RECORDS if keep_series else 1, n, n_time))  # every column is written
     stats = np.full((n, layout.N_STATS), np.nan)
     shape = tables.stiffness.shape
-    tab = np.stack([np.broadcast_to(np.asarray(getattr(tables, f), dtype=float), shape).reshape(n, -1)
-                    for f in layout.TABLE_FIELDS], axis=-1)
+    fields = [np.broadcast_to(np.asarray(getattr(tables, f), dtype=float), shape).reshape(n, -1)
+              for f in layout.TABLE_FIELDS]
     # the tables jump at the start of a sub-step whose start node is not the previous sub-step's end node
     jump = grid.node_index[:, 0] != np.roll(grid.node_index[:, 2], 1)
     args = (
-        np.ascontiguousarray(tab),
+        n,
         np.ascontiguousarray(s1.reshape(s1.shape[0], -1)), np.ascontiguousarray(c1.reshape(c1.shape[0], -1)),
         np.ascontiguousarray(s2.reshape(s2.shape[0], -1)), np.ascontiguousarray(c2.reshape(c2.shape[0], -1)),
         np.ascontiguousarray(h), np.ascontiguousarray(grid.end - grid.start),
@@ -389,17 +390,19 @@ def simulate(
     from ._dynamics_numpy import simulate_numpy
 
     integrate: Callable[..., None] = simulate_numpy
-    lanes: tuple[NDArray[np.float64], ...] = args[:1]
+    tables_in: tuple[Any, ...] = ()
     if backend != "numpy":
         try:
-            from ._dynamics_kernel import lane_blocks, simulate_kernel
+            from ._dynamics_kernel import lane_blocks, simulate_kernel, table_lane_blocks
         except ImportError:
             if backend == "numba":
                 raise
-        else:  # the kernel takes the tables and parameters also as lane blocks
+        else:  # the kernel takes the number of samples, and the tables and parameters as lane blocks
             integrate = simulate_kernel
-            lanes = (args[0], lane_blocks(args[0]), lane_blocks(args[9]))
-    integrate(*lanes, *args[1:])
+            tables_in = (n, table_lane_blocks(fields), lane_blocks(args[9]))
+    if not tables_in:
+        tables_in = (np.stack(fields, axis=-1),)
+    integrate(*tables_in, *args[1:])
     if not lateral:
         stats[:, layout.PINION_X_SQUARE_INTEGRAL] = np.nan
     time = (transient_meshes + np.arange(n_time) / M) / fm
