@@ -533,16 +533,15 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     if contact_loss:
                         # left the piece by the end, or in between on the step's cubic interpolant (a contact or a
                         # flight shorter than the step)?
-                        # shorter than the step)?
                         lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-                        db_a = d_a + (bl + ew0)
-                        ddb_a = dd_a + ewd0
-                        lo_b, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
                         if mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode:
                             leaves = True
                         elif mode == DRIVE:
                             leaves = lo < 0.0
-                        elif mode == FREE:
+                        elif mode == FREE:  # the back-flank interpolant only here: in flight, most steps are in drive
+                            db_a = d_a + (bl + ew0)
+                            ddb_a = dd_a + ewd0
+                            lo_b, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
                             leaves = ((hi > 0.0 and d_a <= 0.0 and d_b <= 0.0)
                                       or (lo_b < 0.0 and db_a >= 0.0 and db_b >= 0.0))
                     crosses = False
