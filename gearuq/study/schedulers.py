@@ -560,7 +560,11 @@ def _start_local(local_cluster: Any, n_workers: int, attempts: int = 3) -> Any:
         try:
             return local_cluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                  dashboard_address=":0",  # any free port: never collides with another cluster
-                                 silence_logs=logging.ERROR, memory_limit=0, death_timeout=15)
+                                 # CRITICAL: Dask's ERROR records (a heartbeat that meets a closed scheduler at the
+                                 # end, a worker killed under it) come with tracebacks; what they mean for the run
+                                 # (a result computed again, or a sample recorded as failed with the reason) the
+                                 # run handles and records itself
+                                 silence_logs=logging.CRITICAL, memory_limit=0, death_timeout=15)
         except (RuntimeError, OSError, TimeoutError) as err:
             if attempt == attempts:
                 raise SchedulerError(f"could not start the local Dask cluster of {n_workers} workers "
