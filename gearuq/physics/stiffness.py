@@ -440,14 +440,13 @@ def _solve_rough(geometry: MeshGeometry, grid: PhaseGrid, consts: FractalContact
         return 1.0 / _contact_from_state(mode, st, kappa[sm], lam, k_h)[0]
 
     single = ~double[node]
-    if single.any():  # one pair carries F
+    if single.any():  # one pair carries F: the same load at every such node, so one solve per sample
         sm, nd = smp[single], node[single]
-        ca = _take_constants(consts, sm)
-        ba = (below[0][sm], below[1][sm])
-        u = _solve_single(ca, ba, F_tot[sm], np.log(ca.area_elastic) + 20.0, rtol=rtol)
+        u_sample = _solve_single(consts, below, F_tot, np.log(consts.area_elastic) + 20.0, rtol=rtol)
+        st = _rough_state(consts, below, u_sample)
         pair_force[sm, nd, 0] = F_tot[sm]
-        contact_k[sm, nd, 0] = contact(_rough_state(ca, ba, u), sm, nd, 0, F_tot[sm])
-        spot[sm, nd, 0] = np.exp(u)
+        contact_k[sm, nd, 0] = contact(_RoughState(st.F[sm], st.dF[sm], st.K[sm], st.dK[sm]), sm, nd, 0, F_tot[sm])
+        spot[sm, nd, 0] = np.exp(u_sample)[sm]
     if (~single).any():  # two pairs: start from the Hertz sharing, then Newton on both spots
         sm, nd = smp[~single], node[~single]
         ca = _take_constants(consts, sm)
