@@ -202,11 +202,14 @@ def _stiffness_integral(c: FractalContactConstants, log_aL: NDArray[np.float64])
 def _spot_load(c: FractalContactConstants, log_a: NDArray[np.float64]) -> NDArray[np.float64]:
     """Load P(a) on a single spot of area a (regime by a against the critical areas) [N]."""
     D = c.D
-    a = np.exp(log_a)
     pe = c.load_coefficient * np.exp((3.0 - D) / 2.0 * log_a)
-    omega_log = (D - 1.0) * (np.log(c.area_elastic) - log_a)  # ln(delta / delta_c)
+    la_ec = np.log(c.area_elastic)
+    if np.all(log_a >= la_ec):  # the usual case at the largest spot: the other regimes' powers are not needed
+        return pe
+    a = np.exp(log_a)
+    omega_log = (D - 1.0) * (la_ec - log_a)  # ln(delta / delta_c)
     return np.where(
-        log_a >= np.log(c.area_elastic), pe,
+        log_a >= la_ec, pe,
         np.where(log_a >= np.log(c.area_ep1), _EP1_LOAD * pe * np.exp(_EP1_EXP * omega_log),
                  np.where(log_a >= np.log(c.area_plastic), _EP2_LOAD * pe * np.exp(_EP2_EXP * omega_log),
                           2.0 * c.hardness * a / math.pi)))
@@ -311,8 +314,9 @@ def _solve_single(c: FractalContactConstants, below: tuple[NDArray[np.float64], 
     for _ in range(max_iter):
         if active.size == 0:
             return u
-        ca = _take_constants(c, active)
-        ba = (below[0][active], below[1][active])
+        everything = active.size == u.size  # active only shrinks and stays sorted: then it is every element
+        ca = c if everything else _take_constants(c, active)
+        ba = below if everything else (below[0][active], below[1][active])
         ua = u[active]
         st = _rough_state(ca, ba, ua)
         g = np.log(st.F) - log_t[active]
@@ -420,8 +424,11 @@ def _spot_stiffness(c: FractalContactConstants, log_a: NDArray[np.float64]) -> N
     """Stiffness k(a) of a single spot of area a [N/m]."""
     D = c.D
     ke_half = (c.contact_modulus / math.pi) * np.exp(0.5 * log_a)
-    omega_log = (D - 1.0) * (np.log(c.area_elastic) - log_a)
+    la_ec = np.log(c.area_elastic)
+    if np.all(log_a >= la_ec):  # the usual case at the largest spot
+        return 2.0 * ke_half
+    omega_log = (D - 1.0) * (la_ec - log_a)
     return np.where(
-        log_a >= np.log(c.area_elastic), 2.0 * ke_half,
+        log_a >= la_ec, 2.0 * ke_half,
         np.where(log_a >= np.log(c.area_ep1), _EP1_STIFF * ke_half * np.exp(_EP1_EXP * omega_log),
                  np.where(log_a >= np.log(c.area_plastic), _EP2_STIFF * ke_half * np.exp(_EP2_EXP * omega_log), 0.0)))
