@@ -355,7 +355,7 @@ def simulate(
     lateral : bool
         Integrate the displacements off the line of action (x1, x2), driven by the friction force. They feed
         nothing back into the line of action, so False leaves every other result bit for bit the same and
-        only makes ``stats['pinion_x_square_integral']`` NaN (about 15 % less work for the compiled kernel).
+        only makes ``stats["pinion_x_square_integral"]`` NaN (the compiled kernel then runs 5-10 % faster).
     backend : {'auto', 'numba', 'numpy'}
         The compiled kernel, or the plain numpy path vectorised over samples (reference, slow).
     """
