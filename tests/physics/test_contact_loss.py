@@ -172,10 +172,12 @@ def test_numba_kernel_and_numpy_path_agree_with_switches_and_back_flank_contact(
     assert_allclose(a["deflection"], b["deflection"], rtol=0.0, atol=1e-12 * np.abs(a["deflection"]).max())
 
 
-@pytest.mark.parametrize("backend", ["numba", "numpy"])
-def test_the_lateral_dofs_are_integrated_only_for_the_output_that_needs_them(backend):
-    """x1, x2 feed nothing back into the line of action: leaving them out (no output asks for them) changes no
-    other output by a bit, on separating and back-flank samples; the statistic they feed is then NaN."""
+def test_the_lateral_dofs_are_integrated_only_for_the_output_that_needs_them():
+    """x1, x2 feed nothing back into the line of action: leaving them out of the kernel (no output asks for
+    them) changes no other output by a bit, on separating and back-flank samples; the statistic they feed is
+    then NaN. (The numpy path always integrates them; the kernel's full-state agreement with it is the test
+    above.)"""
+    backend = "numba"
     import gearuq.physics.chain as chain
 
     inputs = {"Ra": [3.2, 3.2, 0.8], "meshing_count": [1.5e8, 1.5e8, 0.5e8], "backlash": [1e-4, 20e-6, 1e-4]}
