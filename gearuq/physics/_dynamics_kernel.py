@@ -205,19 +205,10 @@ def _node_values(tl: Array, t: int) -> tuple[float, ...]:
             tl[t + WEAR_ERROR_RATE * LANES], tl[t + WEAR_ERROR_ACCELERATION * LANES])
 
 
-def lane_blocks(array: Array) -> Array:
-    """(n, ...) per-sample rows as ceil(n / LANES) lane blocks, each the C-order flattening of (..., LANES), the
-    last block padded with copies of the last sample (integrated alongside, never stored)."""
-    n = array.shape[0]
-    blocks = -(-n // LANES)
-    padded = np.concatenate([array, np.repeat(array[-1:], blocks * LANES - n, axis=0)], axis=0)
-    lanes = padded.reshape((blocks, LANES) + array.shape[1:])
-    return np.ascontiguousarray(np.moveaxis(lanes, 1, -1)).reshape(blocks, -1)
-
-
-def table_lane_blocks(fields: list[Array]) -> Array:
-    """The tables as lane blocks, as :func:`lane_blocks` of their stack on a last axis would give them, but
-    written in one pass: ``fields`` are (n, n_nodes) arrays in the order of TABLE_FIELDS."""
+def lane_blocks(fields: list[Array]) -> Array:
+    """Per-sample fields as ceil(n / LANES) lane blocks, written in one pass: ``fields`` are F arrays of shape
+    (n, n_nodes); block b is the C-order flattening of (n_nodes, F, LANES), the last block padded with copies of
+    the last sample (integrated alongside, never stored)."""
     n, nodes = fields[0].shape
     blocks = -(-n // LANES)
     full = n // LANES
@@ -237,8 +228,8 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     uniform: Array, stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
     """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, with the number of samples ``n`` in
     place of ``tab``, and the tables and ``par`` also as lane blocks: ``tab_lanes`` (blocks, 3 n_sub x
-    N_TABLE_FIELDS x LANES, :func:`table_lane_blocks`), ``par_lanes`` (blocks, N_PARAMETERS x LANES,
-    :func:`lane_blocks`). Fills ``uniform`` and ``stats``.
+    N_TABLE_FIELDS x LANES) and ``par_lanes`` (blocks, N_PARAMETERS x LANES), both :func:`lane_blocks`. Fills
+    ``uniform`` and ``stats``.
 
     Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane (each followed by a loop
     for the DOFs off the line of action, which runs over no lanes without ``lateral``), a fifth checks for a
@@ -667,4 +658,4 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     stats[i, m] = W[(_ST + m) * LANES + l]
 
 
-__all__ = ["simulate_kernel", "lane_blocks", "table_lane_blocks", "LANES"]
+__all__ = ["simulate_kernel", "lane_blocks", "LANES"]

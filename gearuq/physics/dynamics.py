@@ -390,17 +390,17 @@ def simulate(
     from ._dynamics_numpy import simulate_numpy
 
     integrate: Callable[..., None] = simulate_numpy
-    tables_in: tuple[Any, ...] = ()
+    tables_in: tuple[Any, ...] | None = None
     if backend != "numpy":
         try:
-            from ._dynamics_kernel import lane_blocks, simulate_kernel, table_lane_blocks
+            from ._dynamics_kernel import lane_blocks, simulate_kernel
         except ImportError:
             if backend == "numba":
                 raise
         else:  # the kernel takes the number of samples, and the tables and parameters as lane blocks
             integrate = simulate_kernel
-            tables_in = (n, table_lane_blocks(fields), lane_blocks(args[9]))
-    if not tables_in:
+            tables_in = (n, lane_blocks(fields), lane_blocks([column[:, None] for column in args[9].T]))
+    if tables_in is None:  # the numpy path takes the tables stacked on a last axis
         tables_in = (np.stack(fields, axis=-1),)
     integrate(*tables_in, *args[1:])
     if not lateral:
