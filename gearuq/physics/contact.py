@@ -266,6 +266,16 @@ def _take_constants(c: FractalContactConstants,
     return c.map(lambda a: a[idx])
 
 
+def _active_constants(c: FractalContactConstants, below: tuple[NDArray[np.float64], NDArray[np.float64]],
+                      active: NDArray[np.intp], size: int
+                      ) -> tuple[FractalContactConstants, tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """The constants and below-elastic integrals of the still active elements of a Newton loop over ``size``
+    elements (``active`` only shrinks and stays sorted: at full size it is every element, and nothing is copied)."""
+    if active.size == size:
+        return c, below
+    return _take_constants(c, active), (below[0][active], below[1][active])
+
+
 # --- the rough-contact state of one pair as a function of u = ln a_L, and the largest-spot solve ---------------
 
 @dataclass(frozen=True)
@@ -314,9 +324,7 @@ def _solve_single(c: FractalContactConstants, below: tuple[NDArray[np.float64], 
     for _ in range(max_iter):
         if active.size == 0:
             return u
-        everything = active.size == u.size  # active only shrinks and stays sorted: then it is every element
-        ca = c if everything else _take_constants(c, active)
-        ba = below if everything else (below[0][active], below[1][active])
+        ca, ba = _active_constants(c, below, active, u.size)
         ua = u[active]
         st = _rough_state(ca, ba, ua)
         g = np.log(st.F) - log_t[active]

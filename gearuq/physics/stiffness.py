@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._validation import require_choice, require_in_range, require_positive
 from .contact import (
     FractalContactConstants,
+    _active_constants,
     _below_elastic,
     _rough_state,
     _RoughState,
@@ -484,9 +485,7 @@ def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Arra
     for _ in range(max_iter):
         if active.size == 0:
             return u1, u2
-        everything = active.size == u1.size  # active only shrinks and stays sorted: then it is every element
-        ca = c if everything else _take_constants(c, active)
-        ba = below if everything else (below[0][active], below[1][active])
+        ca, ba = _active_constants(c, below, active, u1.size)
         a1, a2 = u1[active], u2[active]
         s1, s2 = _rough_state(ca, ba, a1), _rough_state(ca, ba, a2)
         Fa, kap, b = F[active], kappa[active], coup[active]
