@@ -281,6 +281,23 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                 # at the sub-step start (and the record), the first derivative and the state of stage 2
                 q = q0
                 S1, C1, S2, C2 = basis0
+                if contact_loss and jump[j]:
+                    # the tables jump here (pairs in contact change): which piece? A loop of its own, for the two
+                    # jumps of a mesh period: the branch in the stage loop below would stop it vectorising
+                    for l in range(nl):
+                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                        el, eld, eldd = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
+                        d, dd, db, ddb = _deflections(W[(_Z + P) * LANES + l], W[(_Z + Y1) * LANES + l],
+                                                      W[(_Z + Y2) * LANES + l], W[(_Z + VP) * LANES + l],
+                                                      W[(_Z + VY1) * LANES + l], W[(_Z + VY2) * LANES + l], e, ed,
+                                                      el, eld, bl, ew, ewd)
+                        mode = W[_MODE * LANES + l]
+                        new = mode_of(d, dd, db, ddb, k, c)
+                        if new != mode:
+                            W[_MODE * LANES + l] = new
+                            if keep:
+                                W[(_ST + CONTACT_SWITCHES) * LANES + l] += 1.0
                 for l in range(nl):
                     kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
                     k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
@@ -291,19 +308,10 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     vy2 = W[(_Z + VY2) * LANES + l]
                     vp = W[(_Z + VP) * LANES + l]
                     mode = W[_MODE * LANES + l]
-                    switches = W[(_ST + CONTACT_SWITCHES) * LANES + l]
                     el, eld, eldd = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
                     d, dd, db, ddb = _deflections(p, y1, y2, vp, vy1, vy2, e, ed, el, eld, bl, ew, ewd)
-                    if contact_loss and jump[j]:  # the tables jump here (pairs in contact change): which piece?
-                        new = mode_of(d, dd, db, ddb, k, c)
-                        if new != mode:
-                            mode = new
-                            if keep:
-                                switches += 1.0
                     F, ay1, ay2, ap = _accelerations(mode, k, c, d, dd, db, ddb, kb, cb1, cb2, Fs, im1, im2, ime,
                                                      y1, y2, vy1, vy2)
-                    W[_MODE * LANES + l] = mode
-                    W[(_ST + CONTACT_SWITCHES) * LANES + l] = switches
                     W[_D_A * LANES + l] = d
                     W[_DD_A * LANES + l] = dd
                     W[_F_A * LANES + l] = F
@@ -493,51 +501,70 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     for m in range(N_STATE * LANES):
                         W[_Z * LANES + m] = W[_T * LANES + m]
                     continue
-                # after the common step of every lane: whether it left its piece (at the end, or in between on
-                # the step's cubic interpolant), the statistics of the step for the lanes that did not, and
-                # their new state
                 q = q0 + 2  # the end node: the values below are one-sided there, before a jump
                 S1, C1, S2, C2 = basis2
-                for l in range(nl):
-                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
-                    k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
-                    ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
-                    ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
-                    y1 = W[(_Z + Y1) * LANES + l]
-                    p = W[(_Z + P) * LANES + l]
-                    vy1 = W[(_Z + VY1) * LANES + l]
-                    vp = W[(_Z + VP) * LANES + l]
-                    n_y1 = W[(_T + Y1) * LANES + l]
-                    n_y2 = W[(_T + Y2) * LANES + l]
-                    n_p = W[(_T + P) * LANES + l]
-                    n_vy1 = W[(_T + VY1) * LANES + l]
-                    n_vy2 = W[(_T + VY2) * LANES + l]
-                    n_vp = W[(_T + VP) * LANES + l]
-                    mode = W[_MODE * LANES + l]
-                    d_a = W[_D_A * LANES + l]
-                    dd_a = W[_DD_A * LANES + l]
-                    el, eld, eldd = _long_period_error(a1, b1, a2,
-                                                       b2, S1, C1, S2, C2, w1, w2)
-                    d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
-                                                          ew, ewd)
-                    leaves = False
-                    if contact_loss:
+                # after the common step of every lane, three loops over the lanes (each vectorised, which one loop
+                # doing all three is not): whether the lane left its piece (at the end, or in between on the step's
+                # cubic interpolant), the statistics of the step for the lanes that did not, and their new state
+                if contact_loss:
+                    for l in range(nl):
+                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                        ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
+                        ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
+                        y1 = W[(_Z + Y1) * LANES + l]
+                        p = W[(_Z + P) * LANES + l]
+                        vy1 = W[(_Z + VY1) * LANES + l]
+                        vp = W[(_Z + VP) * LANES + l]
+                        n_y1 = W[(_T + Y1) * LANES + l]
+                        n_y2 = W[(_T + Y2) * LANES + l]
+                        n_p = W[(_T + P) * LANES + l]
+                        n_vy1 = W[(_T + VY1) * LANES + l]
+                        n_vy2 = W[(_T + VY2) * LANES + l]
+                        n_vp = W[(_T + VP) * LANES + l]
+                        mode = W[_MODE * LANES + l]
+                        d_a = W[_D_A * LANES + l]
+                        dd_a = W[_DD_A * LANES + l]
+                        el, eld, eldd = _long_period_error(a1, b1, a2,
+                                                           b2, S1, C1, S2, C2, w1, w2)
+                        d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
+                                                              ew, ewd)
                         # left the piece by the end, or in between on the step's cubic interpolant (a contact or a
-                        # flight shorter than the step)?
+                        # flight shorter than the step)? Every candidate is computed and the piece's one selected:
+                        # branches on the piece would keep the loop scalar
                         lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
-                        if mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode:
-                            leaves = True
-                        elif mode == DRIVE:
-                            leaves = lo < 0.0
-                        elif mode == FREE:  # the back-flank interpolant only here: in flight, most steps are in drive
-                            db_a = d_a + (bl + ew0)
-                            ddb_a = dd_a + ewd0
-                            lo_b, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
-                            leaves = ((hi > 0.0 and d_a <= 0.0 and d_b <= 0.0)
-                                      or (lo_b < 0.0 and db_a >= 0.0 and db_b >= 0.0))
-                    crosses = False
-                    if keep:
-                        ok = not leaves
+                        db_a = d_a + (bl + ew0)
+                        ddb_a = dd_a + ewd0
+                        lo_b, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
+                        in_flight = (((hi > 0.0) & (d_a <= 0.0) & (d_b <= 0.0))
+                                     | ((lo_b < 0.0) & (db_a >= 0.0) & (db_b >= 0.0)))
+                        leaves = ((mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode) | ((mode == DRIVE) & (lo < 0.0))
+                                  | ((mode == FREE) & in_flight))
+                        W[_LEAVES * LANES + l] = 1.0 if leaves else 0.0
+                if keep:
+                    for l in range(nl):
+                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                        ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
+                        ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
+                        y1 = W[(_Z + Y1) * LANES + l]
+                        p = W[(_Z + P) * LANES + l]
+                        vy1 = W[(_Z + VY1) * LANES + l]
+                        vp = W[(_Z + VP) * LANES + l]
+                        n_y1 = W[(_T + Y1) * LANES + l]
+                        n_y2 = W[(_T + Y2) * LANES + l]
+                        n_p = W[(_T + P) * LANES + l]
+                        n_vy1 = W[(_T + VY1) * LANES + l]
+                        n_vy2 = W[(_T + VY2) * LANES + l]
+                        n_vp = W[(_T + VP) * LANES + l]
+                        mode = W[_MODE * LANES + l]
+                        d_a = W[_D_A * LANES + l]
+                        dd_a = W[_DD_A * LANES + l]
+                        el, eld, eldd = _long_period_error(a1, b1, a2,
+                                                           b2, S1, C1, S2, C2, w1, w2)
+                        d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
+                                                              ew, ewd)
+                        ok = W[_LEAVES * LANES + l] == 0.0
                         F_a = W[_F_A * LANES + l]
                         Fd_a = W[_FD_A * LANES + l]
                         F_b = force(mode, k, c, d_b, dd_b, db_b, ddb_b)
@@ -548,7 +575,6 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         Fd_b = force_rate(mode, k, kd, c, cd, d_b, dd_b, ddd_b, db_b, ddb_b, ddd_b + ewdd)
                         # the statistics of the step: _dynamics_scalar.accumulate_piece written out for the lanes
                         # that stay in their piece (the others are accumulated by the refinement)
-                        # in their piece (the others are accumulated by the refinement)
                         lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
                         r = (_ST + DEFLECTION_MAX) * LANES + l
                         W[r] = hi if (ok and hi > W[r]) else W[r]
@@ -619,11 +645,11 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         W[r] = hi if (ok and hi > W[r]) else W[r]
                         r = (_ST + TRANSMISSION_ERROR_MIN) * LANES + l
                         W[r] = lo if (ok and lo < W[r]) else W[r]
-                    W[_LEAVES * LANES + l] = 1.0 if leaves else 0.0
-                    W[_CROSSES * LANES + l] = 1.0 if crosses else 0.0
-                    if not leaves:
-                        for m in range(N_STATE):
-                            W[(_Z + m) * LANES + l] = W[(_T + m) * LANES + l]
+                        W[_CROSSES * LANES + l] = 1.0 if crosses else 0.0
+                for m in range(N_STATE):  # the new state of the lanes that stay in their piece
+                    for l in range(nl):
+                        r = (_Z + m) * LANES + l
+                        W[r] = W[(_T + m) * LANES + l] if W[_LEAVES * LANES + l] == 0.0 else W[r]
                 for l in range(LANES):
                     if W[_LEAVES * LANES + l] != 0.0:
                         # this lane leaves its piece in the sub-step: redo the sub-step piece by piece (scalar code)
