@@ -225,15 +225,17 @@ def lane_blocks(fields: list[Array]) -> Array:
 def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array,
                     h_sub: Array, phase_span: Array, record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array,
                     z0: Array, n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, lateral: bool,
-                    uniform: Array, stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
+                    force_stats: bool, motion_stats: bool, uniform: Array,
+                    stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
     """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, with the number of samples ``n`` in
     place of ``tab``, and the tables and ``par`` also as lane blocks: ``tab_lanes`` (blocks, 3 n_sub x
     N_TABLE_FIELDS x LANES) and ``par_lanes`` (blocks, N_PARAMETERS x LANES), both :func:`lane_blocks`. Fills
     ``uniform`` and ``stats``.
 
     Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane (each followed by a loop
-    for the DOFs off the line of action, which runs over no lanes without ``lateral``), a fifth checks for a
-    switch and adds the statistics; then the lanes that leave their piece are refined one by one
+    for the DOFs off the line of action, which runs over no lanes without ``lateral``), the next check for a
+    switch and add the statistics (those of the force only with ``force_stats``, of the pinion and the
+    transmission error only with ``motion_stats``); then the lanes that leave their piece are refined one by one
     (:func:`refine_substep`, the scalar code), and the few steps whose deflection crosses zero get their
     share of negative time. Each lane does the arithmetic of the numpy path, in the same order.
     """
@@ -315,9 +317,10 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     W[_D_A * LANES + l] = d
                     W[_DD_A * LANES + l] = dd
                     W[_F_A * LANES + l] = F
-                    if keep:
+                    if keep and force_stats:
                         ddd = ap + ay1 - ay2 - (edd + eldd)
                         W[_FD_A * LANES + l] = force_rate(mode, k, kd, c, cd, d, dd, ddd, db, ddb, ddd + ewdd)
+                    if keep:
                         W[(_REC + RECORD_DEFLECTION) * LANES + l] = d
                         W[(_REC + RECORD_MESH_FORCE) * LANES + l] = F
                         W[(_REC + RECORD_PINION_DISPLACEMENT) * LANES + l] = y1
@@ -503,9 +506,9 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     continue
                 q = q0 + 2  # the end node: the values below are one-sided there, before a jump
                 S1, C1, S2, C2 = basis2
-                # after the common step of every lane, three loops over the lanes (each vectorised, which one loop
-                # doing all three is not): whether the lane left its piece (at the end, or in between on the step's
-                # cubic interpolant), the statistics of the step for the lanes that did not, and their new state
+                # after the common step of every lane, loops over the lanes (each vectorised, which one loop doing
+                # it all is not): whether the lane left its piece (at the end, or in between on the step's cubic
+                # interpolant), the statistics of the step for the lanes that did not (by group), their new state
                 if contact_loss:
                     for l in range(nl):
                         kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
@@ -565,14 +568,6 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
                                                               ew, ewd)
                         ok = W[_LEAVES * LANES + l] == 0.0
-                        F_a = W[_F_A * LANES + l]
-                        Fd_a = W[_FD_A * LANES + l]
-                        F_b = force(mode, k, c, d_b, dd_b, db_b, ddb_b)
-                        ap_b = (Fs - F_b) * ime
-                        ay1_b = (-cb1 * n_vy1 - kb * n_y1 - F_b) * im1
-                        ay2_b = (-cb2 * n_vy2 - kb * n_y2 + F_b) * im2
-                        ddd_b = ap_b + ay1_b - ay2_b - (edd + eldd)
-                        Fd_b = force_rate(mode, k, kd, c, cd, d_b, dd_b, ddd_b, db_b, ddb_b, ddd_b + ewdd)
                         # the statistics of the step: _dynamics_scalar.accumulate_piece written out for the lanes
                         # that stay in their piece (the others are accumulated by the refinement)
                         lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
@@ -606,6 +601,41 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         W[_CROSS_M1 * LANES + l] = dd_b * h
                         W[_CROSS_LO * LANES + l] = lo
                         W[_CROSS_HI * LANES + l] = hi
+                        W[_CROSSES * LANES + l] = 1.0 if crosses else 0.0
+                if keep and force_stats:
+                    for l in range(nl):
+                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                        ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
+                        ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
+                        y1 = W[(_Z + Y1) * LANES + l]
+                        p = W[(_Z + P) * LANES + l]
+                        vy1 = W[(_Z + VY1) * LANES + l]
+                        vp = W[(_Z + VP) * LANES + l]
+                        n_y1 = W[(_T + Y1) * LANES + l]
+                        n_y2 = W[(_T + Y2) * LANES + l]
+                        n_p = W[(_T + P) * LANES + l]
+                        n_vy1 = W[(_T + VY1) * LANES + l]
+                        n_vy2 = W[(_T + VY2) * LANES + l]
+                        n_vp = W[(_T + VP) * LANES + l]
+                        mode = W[_MODE * LANES + l]
+                        d_a = W[_D_A * LANES + l]
+                        dd_a = W[_DD_A * LANES + l]
+                        el, eld, eldd = _long_period_error(a1, b1, a2,
+                                                           b2, S1, C1, S2, C2, w1, w2)
+                        d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
+                                                              ew, ewd)
+                        ok = W[_LEAVES * LANES + l] == 0.0
+                        F_a = W[_F_A * LANES + l]
+                        Fd_a = W[_FD_A * LANES + l]
+                        F_b = force(mode, k, c, d_b, dd_b, db_b, ddb_b)
+                        ap_b = (Fs - F_b) * ime
+                        ay1_b = (-cb1 * n_vy1 - kb * n_y1 - F_b) * im1
+                        ay2_b = (-cb2 * n_vy2 - kb * n_y2 + F_b) * im2
+                        ddd_b = ap_b + ay1_b - ay2_b - (edd + eldd)
+                        Fd_b = force_rate(mode, k, kd, c, cd, d_b, dd_b, ddd_b, db_b, ddb_b, ddd_b + ewdd)
+                        hh = h * h / 12.0
+                        back = mode == BACK
                         free = mode == FREE
                         lo, hi = hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
                         if free:
@@ -625,6 +655,18 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         W[r] = hi if (ok and hi > W[r]) else W[r]
                         r = (_ST + FORCE_MIN) * LANES + l
                         W[r] = lo if (ok and lo < W[r]) else W[r]
+                if keep and motion_stats:
+                    for l in range(nl):
+                        y1 = W[(_Z + Y1) * LANES + l]
+                        p = W[(_Z + P) * LANES + l]
+                        vy1 = W[(_Z + VY1) * LANES + l]
+                        vp = W[(_Z + VP) * LANES + l]
+                        n_y1 = W[(_T + Y1) * LANES + l]
+                        n_p = W[(_T + P) * LANES + l]
+                        n_vy1 = W[(_T + VY1) * LANES + l]
+                        n_vp = W[(_T + VP) * LANES + l]
+                        ok = W[_LEAVES * LANES + l] == 0.0
+                        hh = h * h / 12.0
                         lo, hi = hermite_extrema(y1, vy1, n_y1, n_vy1, h)
                         ay = hi if hi > -lo else -lo
                         r = (_ST + PINION_ABS_MAX) * LANES + l
@@ -632,20 +674,22 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         r = (_ST + PINION_SQUARE_INTEGRAL) * LANES + l
                         W[r] = (W[r] + (0.5 * h * (y1 * y1 + n_y1 * n_y1)
                                          + hh * 2.0 * (y1 * vy1 - n_y1 * n_vy1)) if ok else W[r])
-                        if lateral:
-                            x1 = W[(_Z + X1) * LANES + l]
-                            vx1 = W[(_Z + VX1) * LANES + l]
-                            n_x1 = W[(_T + X1) * LANES + l]
-                            n_vx1 = W[(_T + VX1) * LANES + l]
-                            r = (_ST + PINION_X_SQUARE_INTEGRAL) * LANES + l
-                            W[r] = (W[r] + (0.5 * h * (x1 * x1 + n_x1 * n_x1)
-                                             + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1)) if ok else W[r])
                         lo, hi = hermite_extrema(p, vp, n_p, n_vp, h)
                         r = (_ST + TRANSMISSION_ERROR_MAX) * LANES + l
                         W[r] = hi if (ok and hi > W[r]) else W[r]
                         r = (_ST + TRANSMISSION_ERROR_MIN) * LANES + l
                         W[r] = lo if (ok and lo < W[r]) else W[r]
-                        W[_CROSSES * LANES + l] = 1.0 if crosses else 0.0
+                if keep:
+                    for l in range(n_lateral):
+                        x1 = W[(_Z + X1) * LANES + l]
+                        vx1 = W[(_Z + VX1) * LANES + l]
+                        n_x1 = W[(_T + X1) * LANES + l]
+                        n_vx1 = W[(_T + VX1) * LANES + l]
+                        ok = W[_LEAVES * LANES + l] == 0.0
+                        hh = h * h / 12.0
+                        r = (_ST + PINION_X_SQUARE_INTEGRAL) * LANES + l
+                        W[r] = (W[r] + (0.5 * h * (x1 * x1 + n_x1 * n_x1)
+                                         + hh * 2.0 * (x1 * vx1 - n_x1 * n_vx1)) if ok else W[r])
                 for m in range(N_STATE):  # the new state of the lanes that stay in their piece
                     for l in range(nl):
                         r = (_Z + m) * LANES + l

@@ -32,6 +32,14 @@ STATS: tuple[str, ...] = (
     "transmission_error_min",
 )
 N_STATS = len(STATS)
+#: The statistics by what they describe; the kernel accumulates a group only when an output needs it (the
+#: deflection's always: the study layer's status reads the time in tension), the others are NaN.
+STATISTIC_GROUPS: dict[str, tuple[str, ...]] = {
+    "deflection": STATS[:STATS.index("force_max")],
+    "force": ("force_max", "force_min", "force_integral", "force_square_integral"),
+    "motion": ("pinion_abs_max", "pinion_square_integral", "transmission_error_max", "transmission_error_min"),
+    "lateral": ("pinion_x_square_integral",),  # needs the DOFs off the line of action integrated
+}
 DEFLECTION_ABS_MAX = STATS.index("deflection_abs_max")
 DEFLECTION_MAX = STATS.index("deflection_max")
 DEFLECTION_MIN = STATS.index("deflection_min")

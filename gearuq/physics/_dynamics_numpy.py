@@ -180,11 +180,12 @@ def _accumulate(st: Array, h: float, mode: NDArray[np.int64], ok: NDArray[np.boo
 def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array,
                    record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array, z0: Array,
                    n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, lateral: bool,
-                   uniform: Array, stats: Array) -> None:
+                   force_stats: bool, motion_stats: bool, uniform: Array, stats: Array) -> None:
     """Integrate every sample; fill ``uniform`` (3 or 1, n, n_rec M) and ``stats`` (n, N_STATS) in place.
 
-    ``lateral`` is accepted for the kernel's signature: this reference path always integrates the DOFs off
-    the line of action (they feed nothing back, so every other output is the same either way).
+    ``lateral``, ``force_stats`` and ``motion_stats`` are accepted for the kernel's signature: this reference path
+    always integrates the DOFs off the line of action and accumulates every statistic (they feed nothing back, so
+    every other output is the same either way).
 
     ``tab`` (n, 3 n_sub, N_TABLE_FIELDS): the tables at the (start, mid, end) node of each sub-step;
     ``sin1``.. ``cos2`` (z, 3 n_sub): the long-period basis for each mesh period of a revolution;

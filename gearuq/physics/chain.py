@@ -135,7 +135,7 @@ def evaluate_chain(
     record = geometry.hunting_meshes * s.record_hunting_periods
     response = simulate(geometry, grid, tables, params, transient_meshes=s.transient_meshes, record_meshes=record,
                         contact_loss=s.contact_loss, keep_series="deflection" in want,
-                        lateral=any(OUTPUTS[n].lateral for n in want), backend=backend)
+                        statistics={OUTPUTS[n].statistics for n in want}, backend=backend)
     clock.lap("dynamics")
     # 7. features
     out: dict[str, NDArray[Any]] = response_features(response.stats, response.duration, mesh.total_force)

@@ -42,7 +42,7 @@ mean stiffness, discard ``transient_meshes`` periods, record the rest.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -335,7 +335,7 @@ def simulate(
     record_meshes: int,
     contact_loss: bool = False,
     keep_series: bool = False,
-    lateral: bool = True,
+    statistics: Collection[str] | None = None,
     backend: str = "auto",
 ) -> DynamicResponse:
     """Integrate the dynamic model for a batch of samples and record the kept window.
@@ -352,10 +352,11 @@ def simulate(
         flank beyond backlash + e_w); the force is never tensile on the drive flank.
     keep_series : bool
         Also record the mesh force and pinion displacement at the uniform nodes.
-    lateral : bool
-        Integrate the displacements off the line of action (x1, x2), driven by the friction force. They feed
-        nothing back into the line of action, so False leaves every other result bit for bit the same and
-        only makes ``stats["pinion_x_square_integral"]`` NaN (the compiled kernel then runs 5-10 % faster).
+    statistics : the groups of :data:`._dynamics_layout.STATISTIC_GROUPS` to accumulate (None: every group)
+        The deflection's group is always accumulated; the others only when named, and NaN when not (the
+        compiled kernel then runs up to 20 % faster). ``lateral`` also integrates the displacements off the
+        line of action (x1, x2), driven by the friction force; they feed nothing back into the line of action.
+        Leaving a group out leaves every other result bit for bit the same.
     backend : {'auto', 'numba', 'numpy'}
         The compiled kernel, or the plain numpy path vectorised over samples (reference, slow).
     """
@@ -363,6 +364,9 @@ def simulate(
         raise ValueError(f"backend must be one of 'auto', 'numba', 'numpy'; got {backend!r}")
     if transient_meshes < 0 or record_meshes < 1:
         raise ValueError("transient_meshes must be >= 0 and record_meshes >= 1")
+    groups = set(layout.STATISTIC_GROUPS) if statistics is None else {"deflection", *statistics}
+    if not groups <= set(layout.STATISTIC_GROUPS):
+        raise ValueError(f"statistics must name groups of {sorted(layout.STATISTIC_GROUPS)}; got {sorted(groups)}")
     n = tables.stiffness.shape[0]
     M = grid.steps_per_mesh
     fm = geometry.mesh_frequency
@@ -384,7 +388,8 @@ def simulate(
         np.ascontiguousarray(h), np.ascontiguousarray(grid.end - grid.start),
         np.ascontiguousarray(grid.record), np.ascontiguousarray(jump),
         _parameter_rows(params, geometry, n), np.ascontiguousarray(_initial_state(tables, grid, params)),
-        int(transient_meshes), int(record_meshes), M, bool(contact_loss), bool(keep_series), bool(lateral), uniform,
+        int(transient_meshes), int(record_meshes), M, bool(contact_loss), bool(keep_series), "lateral" in groups,
+        "force" in groups, "motion" in groups, uniform,
         stats,
     )
     from ._dynamics_numpy import simulate_numpy
@@ -403,8 +408,9 @@ def simulate(
     if tables_in is None:  # the numpy path takes the tables stacked on a last axis
         tables_in = (np.stack(fields, axis=-1),)
     integrate(*tables_in, *args[1:])
-    if not lateral:
-        stats[:, layout.PINION_X_SQUARE_INTEGRAL] = np.nan
+    for group, names in layout.STATISTIC_GROUPS.items():
+        if group not in groups:
+            stats[:, [STATS.index(name) for name in names]] = np.nan
     time = (transient_meshes + np.arange(n_time) / M) / fm
     return DynamicResponse(
         time=time,

@@ -31,8 +31,10 @@ class OutputInfo:
     """An output of the chain: unit (UDUNITS string), description, and its dimensions after ``sample``.
 
     ``series`` names the ``series`` request that produces it (None for the features); ``vmd``
-    names the VMD decomposition it needs (None, :data:`VMD_AS_IS` or :data:`VMD_DEMEANED`); ``lateral``
-    says it needs the displacements off the line of action (integrated only when an output asks for them).
+    names the VMD decomposition it needs (None, :data:`VMD_AS_IS` or :data:`VMD_DEMEANED`); ``statistics``
+    names the group of the integrator's statistics it is computed from (``deflection``, ``force``, ``motion`` or
+    ``lateral``, :data:`gearuq.physics._dynamics_layout.STATISTIC_GROUPS`): the integrator accumulates a group only
+    when an output asks for it, and integrates the displacements off the line of action only for ``lateral``.
     """
 
     name: str
@@ -41,7 +43,7 @@ class OutputInfo:
     dims: tuple[str, ...] = ()
     series: str | None = None
     vmd: str | None = None
-    lateral: bool = False
+    statistics: str = "deflection"
 
     @property
     def needs_vmd(self) -> bool:
@@ -50,8 +52,8 @@ class OutputInfo:
 
 
 def _o(name: str, unit: str, long_name: str, dims: tuple[str, ...] = (), series: str | None = None,
-       vmd: str | None = None, lateral: bool = False) -> tuple[str, OutputInfo]:
-    return name, OutputInfo(name, unit, long_name, dims, series, vmd, lateral)
+       vmd: str | None = None, statistics: str = "deflection") -> tuple[str, OutputInfo]:
+    return name, OutputInfo(name, unit, long_name, dims, series, vmd, statistics)
 
 
 OUTPUTS: dict[str, OutputInfo] = dict([
@@ -59,16 +61,19 @@ OUTPUTS: dict[str, OutputInfo] = dict([
     _o("vibration_rms", "m", "RMS of the mesh deflection, not demeaned (P Fig 18b)"),
     _o("vibration_rms_ac", "m", "standard deviation of the mesh deflection"),
     _o("vibration_mean", "m", "mean mesh deflection"),
-    _o("pinion_displacement_max", "m", "maximum |pinion displacement along the line of action|"),
-    _o("pinion_displacement_rms", "m", "RMS of the pinion displacement along the line of action"),
+    _o("pinion_displacement_max", "m", "maximum |pinion displacement along the line of action|",
+       statistics="motion"),
+    _o("pinion_displacement_rms", "m", "RMS of the pinion displacement along the line of action",
+       statistics="motion"),
     _o("pinion_displacement_x_rms", "m", "RMS of the pinion displacement off the line of action (friction)",
-       lateral=True),
-    _o("mesh_force_max", "N", "maximum dynamic mesh force"),
+       statistics="lateral"),
+    _o("mesh_force_max", "N", "maximum dynamic mesh force", statistics="force"),
     _o("mesh_force_min", "N", "minimum dynamic mesh force (negative: mesh in tension, or back-flank contact "
-                              "with contact loss)"),
-    _o("mesh_force_rms", "N", "RMS of the dynamic mesh force"),
-    _o("dynamic_factor", "1", "maximum mesh force / static mesh force T1/r_b1"),
-    _o("transmission_error_pp", "m", "peak-to-peak dynamic transmission error r_b1 theta1 - r_b2 theta2"),
+                              "with contact loss)", statistics="force"),
+    _o("mesh_force_rms", "N", "RMS of the dynamic mesh force", statistics="force"),
+    _o("dynamic_factor", "1", "maximum mesh force / static mesh force T1/r_b1", statistics="force"),
+    _o("transmission_error_pp", "m", "peak-to-peak dynamic transmission error r_b1 theta1 - r_b2 theta2",
+       statistics="motion"),
     _o("kurtosis", "1", "kurtosis of the demeaned mesh deflection (3: Gaussian)"),
     _o("crest_factor", "1", "max |deflection - mean| / standard deviation"),
     _o("contact_loss_fraction", "1", "fraction of the record with negative mesh deflection (mesh in tension or "

@@ -172,36 +172,44 @@ def test_numba_kernel_and_numpy_path_agree_with_switches_and_back_flank_contact(
     assert_allclose(a["deflection"], b["deflection"], rtol=0.0, atol=1e-12 * np.abs(a["deflection"]).max())
 
 
-def test_the_lateral_dofs_are_integrated_only_for_the_output_that_needs_them():
-    """x1, x2 feed nothing back into the line of action: leaving them out of the kernel (no output asks for
-    them) changes no other output by a bit, on separating and back-flank samples; the statistic they feed is
-    then NaN. (The numpy path always integrates them; the kernel's full-state agreement with it is the test
-    above.)"""
+def test_each_statistics_group_is_accumulated_only_for_the_outputs_that_need_it():
+    """The kernel accumulates the force's and the motion's statistics, and integrates the DOFs off the line of
+    action (x1, x2, which feed nothing back), only for an output that needs them: leaving a group out changes no
+    other output by a bit, on separating and back-flank samples, and the group's statistics are then NaN. (The
+    numpy path always does everything; the kernel's full-state agreement with it is the test above.)"""
     backend = "numba"
     import gearuq.physics.chain as chain
+    from gearuq.physics._dynamics_layout import STATISTIC_GROUPS
+    from gearuq.physics.outputs import OUTPUTS
 
     inputs = {"Ra": [3.2, 3.2, 0.8], "meshing_count": [1.5e8, 1.5e8, 0.5e8], "backlash": [1e-4, 20e-6, 1e-4]}
     cfg = MAIN.replace(transient_meshes=10)
-    outs = ["vibration_max", "vibration_rms", "kurtosis", "mesh_force_min", "mesh_force_max", "contact_loss_fraction",
-            "back_flank_contact_fraction", "transmission_error_pp", "pinion_displacement_rms", "imf1_max"]
-    seen: list[bool] = []
+    deflection = ["vibration_max", "vibration_rms", "kurtosis", "contact_loss_fraction", "back_flank_contact_fraction",
+                  "imf1_max"]
+    extra = {"force": ["mesh_force_min", "mesh_force_max", "mesh_force_rms", "dynamic_factor"],
+             "motion": ["transmission_error_pp", "pinion_displacement_rms", "pinion_displacement_max"],
+             "lateral": ["pinion_displacement_x_rms"]}
+    assert {OUTPUTS[n].statistics for names in extra.values() for n in names} == set(extra)
+    seen: list[tuple[frozenset[str], frozenset[str]]] = []
     simulate = chain.simulate
 
     def spy(*args, **kwargs):
-        seen.append(kwargs["lateral"])
         response = simulate(*args, **kwargs)
-        seen.append(bool(np.isnan(response.stats["pinion_x_square_integral"]).all()))
+        nan = frozenset(g for g, names in STATISTIC_GROUPS.items()
+                        if all(np.isnan(response.stats[name]).all() for name in names))
+        seen.append((frozenset(kwargs["statistics"]), nan))
         return response
 
     chain.simulate = spy
     try:
-        without = evaluate_chain(inputs, cfg, outputs=outs, series=("time",), backend=backend)
-        with_x = evaluate_chain(inputs, cfg, outputs=outs + ["pinion_displacement_x_rms"], series=("time",),
-                                backend=backend)
+        alone = evaluate_chain(inputs, cfg, outputs=deflection, series=("time",), backend=backend)
+        every = evaluate_chain(inputs, cfg, outputs=deflection + sum(extra.values(), []), series=("time",),
+                               backend=backend)
     finally:
         chain.simulate = simulate
-    assert seen == [False, True, True, False]  # asked for: integrated, finite; not asked for: left out, NaN
-    assert with_x["back_flank_contact_fraction"][1] > 0.0 and with_x["contact_loss_fraction"][0] > 0.4
-    assert np.all(with_x["pinion_displacement_x_rms"] > 0.0)
-    for name in outs + ["deflection", "mesh_force", "pinion_displacement"]:
-        np.testing.assert_array_equal(without[name], with_x[name], err_msg=name)
+    # asked for: accumulated, finite; not asked for: left out, NaN
+    assert seen == [(frozenset({"deflection"}), frozenset(extra)), (frozenset(STATISTIC_GROUPS), frozenset())]
+    assert every["back_flank_contact_fraction"][1] > 0.0 and every["contact_loss_fraction"][0] > 0.4
+    assert np.all(every["pinion_displacement_x_rms"] > 0.0) and np.all(every["mesh_force_max"] > 0.0)
+    for name in deflection + ["deflection", "mesh_force", "pinion_displacement"]:
+        np.testing.assert_array_equal(alone[name], every[name], err_msg=name)

@@ -9,6 +9,7 @@ import pytest
 from gearuq.physics import _dynamics_layout as layout
 from gearuq.physics.chain import evaluate_chain
 from gearuq.physics.dynamics import DynamicParameters, DynamicTables, simulate
+from gearuq.physics.outputs import OUTPUTS
 from gearuq.physics.params import preset
 
 PHYSICS = pathlib.Path(__file__).resolve().parents[2] / "gearuq" / "physics"
@@ -50,9 +51,11 @@ def test_both_kernels_fill_every_statistic_and_agree(contact_loss, monkeypatch):
 
     monkeypatch.setattr(chain, "simulate", spy)
     cfg = preset("paper", contact_loss=contact_loss, transient_meshes=2)
+    # an output of each group of statistics: every statistic is accumulated
+    every_group = [next(n for n, o in OUTPUTS.items() if o.statistics == group) for group in layout.STATISTIC_GROUPS]
     for backend in ("numba", "numpy"):
         evaluate_chain({"Ra": [3.2], "meshing_count": [1.5e8], "backlash": [20e-6]}, cfg,
-                       outputs=["vibration_max", "pinion_displacement_x_rms"], backend=backend)  # every statistic
+                       outputs=every_group, backend=backend)
     assert set(stats["numba"]) == set(stats["numpy"]) == set(layout.STATS)
     for name in layout.STATS:
         assert np.all(np.isfinite(stats["numba"][name])), name
