@@ -145,7 +145,11 @@ _CROSS_LO = _CROSS_M1 + 1
 _CROSS_HI = _CROSS_LO + 1
 _REC = _CROSS_HI + 1  # the values recorded at the sub-step start (N_RECORDS rows)
 _F_STAGE = _REC + N_RECORDS  # the mesh force at the current RK4 stage, for the DOFs off the line of action
-_ROWS = _F_STAGE + 1
+_D_B = _F_STAGE + 1  # deflection, its rate and the back-flank ones at the common step's end (one-sided there)
+_DD_B = _D_B + 1
+_DB_B = _DD_B + 1
+_DDB_B = _DB_B + 1
+_ROWS = _DDB_B + 1
 
 
 @inline_jitable
@@ -507,31 +511,35 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                 q = q0 + 2  # the end node: the values below are one-sided there, before a jump
                 S1, C1, S2, C2 = basis2
                 # after the common step of every lane, loops over the lanes (each vectorised, which one loop doing
-                # it all is not): whether the lane left its piece (at the end, or in between on the step's cubic
-                # interpolant), the statistics of the step for the lanes that did not (by group), their new state
+                # it all is not): the deflections at the step's end; whether the lane left its piece (at the end,
+                # or in between on the step's cubic interpolant); the statistics of the step for the lanes that
+                # did not (by group); their new state
+                for l in range(nl):
+                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+                    k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                    el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
+                    d_b, dd_b, db_b, ddb_b = _deflections(W[(_T + P) * LANES + l], W[(_T + Y1) * LANES + l],
+                                                          W[(_T + Y2) * LANES + l], W[(_T + VP) * LANES + l],
+                                                          W[(_T + VY1) * LANES + l], W[(_T + VY2) * LANES + l], e, ed,
+                                                          el, eld, bl, ew, ewd)
+                    W[_D_B * LANES + l] = d_b
+                    W[_DD_B * LANES + l] = dd_b
+                    W[_DB_B * LANES + l] = db_b
+                    W[_DDB_B * LANES + l] = ddb_b
                 if contact_loss:
                     for l in range(nl):
-                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
-                        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+                        k = tl[(q * N_TABLE_FIELDS + STIFFNESS) * LANES + l]
+                        c = tl[(q * N_TABLE_FIELDS + DAMPING) * LANES + l]
+                        bl = pl[BACKLASH * LANES + l]
                         ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
                         ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
-                        y1 = W[(_Z + Y1) * LANES + l]
-                        p = W[(_Z + P) * LANES + l]
-                        vy1 = W[(_Z + VY1) * LANES + l]
-                        vp = W[(_Z + VP) * LANES + l]
-                        n_y1 = W[(_T + Y1) * LANES + l]
-                        n_y2 = W[(_T + Y2) * LANES + l]
-                        n_p = W[(_T + P) * LANES + l]
-                        n_vy1 = W[(_T + VY1) * LANES + l]
-                        n_vy2 = W[(_T + VY2) * LANES + l]
-                        n_vp = W[(_T + VP) * LANES + l]
-                        mode = W[_MODE * LANES + l]
-                        d_a = W[_D_A * LANES + l]
-                        dd_a = W[_DD_A * LANES + l]
-                        el, eld, eldd = _long_period_error(a1, b1, a2,
-                                                           b2, S1, C1, S2, C2, w1, w2)
-                        d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
-                                                              ew, ewd)
+                        mode = W[(_MODE) * LANES + l]
+                        d_a = W[(_D_A) * LANES + l]
+                        dd_a = W[(_DD_A) * LANES + l]
+                        d_b = W[(_D_B) * LANES + l]
+                        dd_b = W[(_DD_B) * LANES + l]
+                        db_b = W[(_DB_B) * LANES + l]
+                        ddb_b = W[(_DDB_B) * LANES + l]
                         # left the piece by the end, or in between on the step's cubic interpolant (a contact or a
                         # flight shorter than the step)? Every candidate is computed and the piece's one selected:
                         # branches on the piece would keep the loop scalar
@@ -546,27 +554,13 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         W[_LEAVES * LANES + l] = 1.0 if leaves else 0.0
                 if keep:
                     for l in range(nl):
-                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
-                        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
-                        ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
-                        ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
-                        y1 = W[(_Z + Y1) * LANES + l]
-                        p = W[(_Z + P) * LANES + l]
-                        vy1 = W[(_Z + VY1) * LANES + l]
-                        vp = W[(_Z + VP) * LANES + l]
-                        n_y1 = W[(_T + Y1) * LANES + l]
-                        n_y2 = W[(_T + Y2) * LANES + l]
-                        n_p = W[(_T + P) * LANES + l]
-                        n_vy1 = W[(_T + VY1) * LANES + l]
-                        n_vy2 = W[(_T + VY2) * LANES + l]
-                        n_vp = W[(_T + VP) * LANES + l]
-                        mode = W[_MODE * LANES + l]
-                        d_a = W[_D_A * LANES + l]
-                        dd_a = W[_DD_A * LANES + l]
-                        el, eld, eldd = _long_period_error(a1, b1, a2,
-                                                           b2, S1, C1, S2, C2, w1, w2)
-                        d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
-                                                              ew, ewd)
+                        mode = W[(_MODE) * LANES + l]
+                        d_a = W[(_D_A) * LANES + l]
+                        dd_a = W[(_DD_A) * LANES + l]
+                        d_b = W[(_D_B) * LANES + l]
+                        dd_b = W[(_DD_B) * LANES + l]
+                        db_b = W[(_DB_B) * LANES + l]
+                        ddb_b = W[(_DDB_B) * LANES + l]
                         ok = W[_LEAVES * LANES + l] == 0.0
                         # the statistics of the step: _dynamics_scalar.accumulate_piece written out for the lanes
                         # that stay in their piece (the others are accumulated by the refinement)
@@ -606,25 +600,20 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     for l in range(nl):
                         kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
                         k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
-                        ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
-                        ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
-                        y1 = W[(_Z + Y1) * LANES + l]
-                        p = W[(_Z + P) * LANES + l]
-                        vy1 = W[(_Z + VY1) * LANES + l]
-                        vp = W[(_Z + VP) * LANES + l]
+                        _, _, eldd = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
                         n_y1 = W[(_T + Y1) * LANES + l]
                         n_y2 = W[(_T + Y2) * LANES + l]
                         n_p = W[(_T + P) * LANES + l]
                         n_vy1 = W[(_T + VY1) * LANES + l]
                         n_vy2 = W[(_T + VY2) * LANES + l]
                         n_vp = W[(_T + VP) * LANES + l]
-                        mode = W[_MODE * LANES + l]
-                        d_a = W[_D_A * LANES + l]
-                        dd_a = W[_DD_A * LANES + l]
-                        el, eld, eldd = _long_period_error(a1, b1, a2,
-                                                           b2, S1, C1, S2, C2, w1, w2)
-                        d_b, dd_b, db_b, ddb_b = _deflections(n_p, n_y1, n_y2, n_vp, n_vy1, n_vy2, e, ed, el, eld, bl,
-                                                              ew, ewd)
+                        mode = W[(_MODE) * LANES + l]
+                        d_a = W[(_D_A) * LANES + l]
+                        dd_a = W[(_DD_A) * LANES + l]
+                        d_b = W[(_D_B) * LANES + l]
+                        dd_b = W[(_DD_B) * LANES + l]
+                        db_b = W[(_DB_B) * LANES + l]
+                        ddb_b = W[(_DDB_B) * LANES + l]
                         ok = W[_LEAVES * LANES + l] == 0.0
                         F_a = W[_F_A * LANES + l]
                         Fd_a = W[_FD_A * LANES + l]
