@@ -47,7 +47,9 @@ STUDY = ROOT / "studies" / "sobol.toml"
 # Floating-point operations, counted from the kernels (adds and multiplies; a division or sqrt as one)
 FLOP_RK4_SUBSTEP = 280  # 4 stages x ~67 (error terms, deflection, force, 3 accelerations, RK sums) + update; the
 # DOFs off the line of action (~28 more per stage) are integrated only for an output that needs them, not here
-FLOP_STATS_SUBSTEP = 130  # end-of-step deflection/force, Hermite extrema, corrected trapezoids (record only)
+FLOP_STATS_SUBSTEP = 90  # record only: end-of-step deflections ~10, Hermite extrema ~29, 4 corrected trapezoids ~45,
+# time shares ~6; the main study asks for no output of the force or the motion, whose statistics (~70 more) the
+# kernel then leaves out
 FLOP_VMD_BIN_MODE_ITER = 20  # one Wiener-filter update of one bin of one mode, and its share of the sums
 
 
