@@ -4,7 +4,10 @@ Schedulers: ``synchronous`` (in this process), ``local`` (a Dask LocalCluster of
 single-threaded worker processes, one per core, kept warm for the whole run), or
 the address of an existing Dask scheduler (checked by :func:`check_scheduler`
 before a run writes anything). Results come back in completion order; the caller
-writes them (it is the archive's only writer).
+writes them (it is the archive's only writer). A bounded window of chunks is in
+flight (:data:`IN_FLIGHT_PER_THREAD` per worker thread), topped up as results
+arrive and read from the tasks only then, so the run process and the scheduler
+hold the same whatever the number of chunks.
 
 No wait of the run process is unbounded (:class:`Patience` holds every bound).
 The loop only sleeps in bounded waits and sorts the futures by their state
@@ -29,7 +32,8 @@ import logging
 import os
 import socket
 import time
-from collections.abc import Generator, Iterator, Mapping, Sequence
+from collections import deque
+from collections.abc import Generator, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import count
 from typing import Any
@@ -194,6 +198,12 @@ def _check_by_connecting(address: str, where: str, timeout: float) -> str:
 # -- the loop ------------------------------------------------------------------------------------------------------
 
 Unit = tuple[int, int | None]  # (chunk, position of a sample in it; None: the whole chunk)
+Done = tuple[Task, ChunkResult]
+
+#: Units in flight per worker thread: the one it runs, the next one waiting on the scheduler, and one more that
+#: covers the run process writing a chunk while the worker finishes the two. The window bounds what the run process
+#: and the scheduler hold (the tasks' inputs and states, the futures) whatever the number of chunks.
+IN_FLIGHT_PER_THREAD = 3
 
 
 @dataclass
@@ -206,35 +216,89 @@ class _Job:
     on_stalled: bool = False
 
 
+async def _first_settled(futures: Sequence[Any], timeout: float) -> None:
+    """Return when one of ``futures`` finishes, errs or is cancelled, or after ``timeout`` seconds.
+
+    Not ``distributed.wait(..., return_when="FIRST_COMPLETED")``: that leaves one task waiting on every other
+    future behind each call (until that future settles), so a loop that waits once per result on F futures in
+    flight piles up F per pass: 4 million waiting tasks (12.6 GB) by the middle of a run of 4096 chunks. The
+    waits started here are cancelled on the way out."""
+    waits = [asyncio.ensure_future(f._state.wait()) for f in futures]
+    try:
+        await asyncio.wait(waits, timeout=timeout, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for w in waits:
+            w.cancel()
+
+
 @dataclass
 class _Loop:
-    """The run's Dask loop: submits the tasks and yields (task, result) per chunk, each exactly once."""
+    """The run's Dask loop: submits the tasks through a bounded window and yields (task, result) per chunk, each
+    exactly once.
+
+    At most ``window`` units (:data:`IN_FLIGHT_PER_THREAD` per worker thread) are in flight; the next is submitted
+    as one resolves, before its result is handed on (the workers compute while the caller writes), and a task is
+    read from ``tasks`` only then. Every pass works on the units in flight, never on all the run's: the memory and
+    CPU of the run process do not grow with the number of chunks. A chunk leaves the loop when its result is
+    yielded: nothing is kept per finished chunk."""
 
     client: Any
     model: Model
-    tasks: Sequence[Task]
+    tasks: Iterable[Task]
     patience: Patience
     cluster: Any = None
     n_workers: int = 0
+    per_thread: int = IN_FLIGHT_PER_THREAD
     jobs: dict[Any, _Job] = field(default_factory=dict)
-    resolved: set[Unit] = field(default_factory=set)
+    flying: dict[Unit, None] = field(default_factory=dict)  # submitted, not resolved (insertion-ordered set)
+    queue: deque[Unit] = field(default_factory=deque)  # to submit before the next task: samples of a split chunk
+    by_chunk: dict[int, Task] = field(default_factory=dict)  # the chunks taken from ``tasks`` and not yet yielded
     split: dict[int, dict[int, ChunkResult]] = field(default_factory=dict)  # chunk -> position -> result
     heartbeats: dict[str, tuple[Any, float]] = field(default_factory=dict)  # worker -> (last_seen, when changed)
     no_live_since: float | None = None
     last_check: float = 0.0
-    workers_seen: dict[str, Any] = field(default_factory=dict)
+    window: int = 0
+    most_in_flight: int = 0  # the largest number of units in flight at once (the window holds it)
     _keys: Iterator[int] = field(default_factory=count)
     _tag: str = field(default_factory=lambda: f"{os.getpid()}-{time.monotonic_ns()}")
 
     def __post_init__(self) -> None:
-        self.by_chunk = {t.chunk: t for t in self.tasks}
+        self._pending_tasks: Iterator[Task] | None = iter(self.tasks)
+        self.window = max(self.window, self.per_thread * max(self.n_workers, 1))
 
     # bookkeeping
     def _task(self, unit: Unit) -> Task:
         task = self.by_chunk[unit[0]]
         return task if unit[1] is None else _one(task, unit[1])
 
-    def _submit(self, unit: Unit, workers: list[str] | None = None) -> Iterator[tuple[Task, ChunkResult]]:
+    def _take(self) -> Unit | None:
+        """The next unit to submit: a sample of a split chunk first, then the next task (None: none left)."""
+        if self.queue:
+            return self.queue.popleft()
+        if self._pending_tasks is None:
+            return None
+        task = next(self._pending_tasks, None)
+        if task is None:
+            self._pending_tasks = None
+            return None
+        self.by_chunk[task.chunk] = task
+        return (task.chunk, None)
+
+    def _top_up(self) -> Iterator[Done]:
+        """Submit units until the window is full (or none is left)."""
+        while len(self.flying) < self.window:
+            unit = self._take()
+            if unit is None:
+                return
+            done = self._submit(unit)
+            if done is not None:
+                yield done
+
+    def _submit(self, unit: Unit, workers: list[str] | None = None) -> Done | None:
+        """Submit ``unit`` (another copy of it with ``workers``); a unit that cannot be submitted is resolved as lost
+        (the chunk it completes, if any, is returned)."""
+        self.flying[unit] = None
+        self.most_in_flight = max(self.most_in_flight, len(self.flying))
         task = self._task(unit)
         key = f"gearuq-chunk-{unit[0]}-{'all' if unit[1] is None else unit[1]}-{next(self._keys)}-{self._tag}"
         where: dict[str, Any] = {"workers": workers, "allow_other_workers": True} if workers else {}
@@ -242,10 +306,10 @@ class _Loop:
             fut = self.client.submit(evaluate_chunk, self.model, task.index, task.inputs, pure=False, key=key,
                                      **where)
         except Exception as err:  # noqa: BLE001 - a closed client: the unit cannot run any more
-            yield from self._resolve(unit, _lost(task, f"could not be submitted to the cluster: "
-                                                       f"{type(err).__name__}: {err}"))
-            return
+            return self._resolve(unit, _lost(task, f"could not be submitted to the cluster: "
+                                                   f"{type(err).__name__}: {err}"))
         self.jobs[fut] = _Job(unit, task, fut)
+        return None
 
     def _release(self, unit: Unit) -> None:
         for fut, job in list(self.jobs.items()):
@@ -256,44 +320,63 @@ class _Loop:
                 except Exception:  # noqa: BLE001, S110 - forgetting a future is best effort
                     pass
 
-    def _resolve(self, unit: Unit, result: ChunkResult) -> Iterator[tuple[Task, ChunkResult]]:
+    def _resolve(self, unit: Unit, result: ChunkResult) -> Done | None:
+        """Record the result of ``unit`` (once: a unit not in flight is already resolved); the chunk it completes,
+        if any, is returned."""
         self._release(unit)
-        if unit in self.resolved:
-            return
-        self.resolved.add(unit)
+        if unit not in self.flying:
+            return None
+        del self.flying[unit]
         chunk, pos = unit
         task = self.by_chunk[chunk]
         if pos is None:
-            yield task, result
-            return
+            del self.by_chunk[chunk]
+            return task, result
         parts = self.split[chunk]
         parts[pos] = result
-        if len(parts) == len(task.index):
-            del self.split[chunk]
-            yield task, _assemble(task, parts)
+        if len(parts) < len(task.index):
+            return None
+        del self.split[chunk], self.by_chunk[chunk]
+        return task, _assemble(task, parts)
 
-    def _split(self, unit: Unit) -> Iterator[tuple[Task, ChunkResult]]:
-        """A chunk whose worker was lost: evaluate its samples one by one."""
+    def _resolved(self, unit: Unit, result: ChunkResult) -> Iterator[Done]:
+        """As :meth:`_resolve`, then top the window up before the chunk is handed on (the workers compute while the
+        caller writes it)."""
+        done = self._resolve(unit, result)
+        yield from self._top_up()
+        if done is not None:
+            yield done
+
+    def _split(self, unit: Unit) -> Iterator[Done]:
+        """A chunk whose worker was lost: evaluate its samples one by one (through the window, before new chunks)."""
         self._release(unit)
-        if unit in self.resolved:
+        if unit not in self.flying:
             return
-        self.resolved.add(unit)
+        del self.flying[unit]
         self.split[unit[0]] = {}
-        for i in range(len(self.by_chunk[unit[0]].index)):
-            yield from self._submit((unit[0], i))
+        self.queue.extendleft((unit[0], i) for i in reversed(range(len(self.by_chunk[unit[0]].index))))
+        yield from self._top_up()
 
-    def unresolved(self) -> list[Unit]:
-        units: list[Unit] = [(t.chunk, None) for t in self.tasks if (t.chunk, None) not in self.resolved]
-        for chunk, parts in self.split.items():
-            units += [(chunk, i) for i in range(len(self.by_chunk[chunk].index)) if i not in parts]
-        return units
+    def _fail_all(self, reason: str) -> Iterator[Done]:
+        """Record every unit not yet resolved (in flight, queued, or not yet taken from the tasks) failed."""
+        while (unit := self._take()) is not None:
+            self.flying[unit] = None
+        for unit in list(self.flying):
+            done = self._resolve(unit, _lost(self._task(unit), reason))
+            if done is not None:
+                yield done
+
+    def busy(self) -> bool:
+        """Whether any unit is unresolved (in flight, queued, or not yet taken from the tasks)."""
+        return bool(self.flying or self.queue or self._pending_tasks is not None)
 
     # the loop
-    def run(self) -> Iterator[tuple[Task, ChunkResult]]:
-        for task in self.tasks:
-            yield from self._submit((task.chunk, None))
+    def run(self) -> Iterator[Done]:
+        if self.cluster is None:  # an existing cluster: the window from its threads
+            self._size_window(self._workers())
+        yield from self._top_up()
         self.last_check = time.monotonic()
-        while self.unresolved():
+        while self.busy():
             self._sleep()
             yield from self._collect()
             if time.monotonic() - self.last_check >= self.patience.poll:
@@ -301,33 +384,34 @@ class _Loop:
                 stop = yield from self._watch()
                 if stop:
                     return
-            if not self.jobs and self.unresolved():  # nothing in flight (every submit failed): resubmit
-                for unit in self.unresolved():
-                    yield from self._submit(unit)
+            yield from self._top_up()
+            if not self.jobs and self.flying:  # nothing running for what is in flight (a safety net): resubmit
+                for unit in list(self.flying):
+                    done = self._submit(unit)
+                    if done is not None:
+                        yield done
 
     def _sleep(self) -> None:
-        """Wait until a future changes state, at most ``poll`` seconds (only a bounded sleep here).
+        """Wait until a future in flight changes state, at most ``poll`` seconds (only a bounded sleep here).
 
         On this session's client: ``dask.distributed.wait`` uses the *default* client, and the run's client is not
         one (``set_as_default=False``), so it raised at once and the loop spun, about 12,000 passes a second that
         took half a core from the workers (the model ran 1.5 times slower inside two workers than in two plain
-        processes; benchmarks/dask_overhead.py)."""
-        from distributed.client import _wait
-
-        pending = [f for f in self.jobs if f.status == "pending"]
+        processes; benchmarks/dask_overhead.py). Its waits are cancelled after each pass (:func:`_first_settled`)."""
+        pending = [f for f in self.jobs if f.status in ("pending", "lost")]
         if not pending:
             time.sleep(min(self.patience.poll, 0.2))
             return
         t0 = time.monotonic()
         try:
-            self.client.sync(_wait, pending, timeout=self.patience.poll, return_when="FIRST_COMPLETED",
+            self.client.sync(_first_settled, pending, self.patience.poll,
                              callback_timeout=self.patience.poll + self.patience.rpc)
-        except Exception:  # noqa: BLE001, S110 - timeout, a cancelled future, a closed client: sorted out below
+        except Exception:  # noqa: BLE001, S110 - a cancelled future, a closed client: sorted out below
             if time.monotonic() - t0 < 0.01:  # it failed at once (a closed client): never spin
                 time.sleep(0.05)
 
-    def _collect(self) -> Iterator[tuple[Task, ChunkResult]]:
-        """Sort out every future by its state; fetch finished results (at most one fetch may time out)."""
+    def _collect(self) -> Iterator[Done]:
+        """Sort out every future in flight by its state; fetch finished results (at most one fetch may time out)."""
         budget = True
         for fut, job in list(self.jobs.items()):
             if fut not in self.jobs:  # released with its unit meanwhile
@@ -346,7 +430,7 @@ class _Loop:
                 except Exception:  # noqa: BLE001, S112 - it changed state meanwhile: the next pass sees it
                     continue
                 if isinstance(result, ChunkResult):
-                    yield from self._resolve(job.unit, result)
+                    yield from self._resolved(job.unit, result)
             elif state == "error":
                 try:
                     err: BaseException | None = fut.exception(timeout=self.patience.gather)
@@ -355,17 +439,34 @@ class _Loop:
                 if job.unit[1] is None and len(job.task.index) > 1:
                     yield from self._split(job.unit)
                 else:
-                    yield from self._resolve(job.unit, _lost(job.task, f"lost on the cluster: {type(err).__name__}: "
-                                                                       f"{err}"))
+                    yield from self._resolved(job.unit, _lost(job.task, f"lost on the cluster: {type(err).__name__}: "
+                                                                        f"{err}"))
             elif state == "cancelled":  # the scheduler forgot it (restarted, or the client reconnected)
                 del self.jobs[fut]
-                if job.unit not in self.resolved and not any(j.unit == job.unit for j in self.jobs.values()):
-                    yield from self._submit(job.unit)
+                if job.unit in self.flying and not any(j.unit == job.unit for j in self.jobs.values()):
+                    done = self._submit(job.unit)
+                    if done is not None:
+                        yield done
 
     def _scheduler(self, method: str, **kwargs: Any) -> Any:
         return self.client.sync(getattr(self.client.scheduler, method), callback_timeout=self.patience.rpc, **kwargs)
 
-    def _watch(self) -> Generator[tuple[Task, ChunkResult], None, bool]:
+    def _workers(self) -> dict[str, Any]:
+        """The scheduler's workers (address -> info), asked with a timeout; none when it does not answer."""
+        try:
+            info = self.client.sync(self.client._update_scheduler_info, n_workers=-1,
+                                    callback_timeout=self.patience.rpc)
+            return dict(info.get("workers", {})) if isinstance(info, Mapping) else {}
+        except Exception:  # noqa: BLE001 - an unresponsive scheduler: no live worker
+            return {}
+
+    def _size_window(self, workers: Mapping[str, Any]) -> None:
+        """An existing cluster's window follows its worker threads (kept while it has none: they may come back)."""
+        threads = sum(int(w.get("nthreads", 1) or 1) if isinstance(w, Mapping) else 1 for w in workers.values())
+        if threads:
+            self.window = self.per_thread * threads
+
+    def _watch(self) -> Generator[Done, None, bool]:
         """The watchdogs; the generator's value is True when the run must end (no live worker)."""
         now = time.monotonic()
         if self.cluster is not None and self.n_workers and len(self.cluster.workers) < self.n_workers:
@@ -373,12 +474,9 @@ class _Loop:
                 self.cluster.scale(self.n_workers)
             except Exception:  # noqa: BLE001, S110 - the watchdog below bounds a cluster that cannot recover
                 pass
-        try:
-            info = self.client.sync(self.client._update_scheduler_info, n_workers=-1,
-                                    callback_timeout=self.patience.rpc)
-            workers = dict(info.get("workers", {})) if isinstance(info, Mapping) else {}
-        except Exception:  # noqa: BLE001 - an unresponsive scheduler: no live worker
-            workers = {}
+        workers = self._workers()
+        if self.cluster is None:
+            self._size_window(workers)
         live = set()
         for address, w in workers.items():
             seen = w.get("last_seen") if isinstance(w, Mapping) else None
@@ -396,8 +494,7 @@ class _Loop:
             reason = (f"lost on the cluster: no live Dask worker for {self.patience.no_worker:.0f} s (the scheduler "
                       f"knows {len(workers)} worker(s), {len(stalled)} not heard from for "
                       f"{self.patience.stall:.0f} s); --resume evaluates it again")
-            for unit in self.unresolved():
-                yield from self._resolve(unit, _lost(self._task(unit), reason))
+            yield from self._fail_all(reason)
             return True
         stuck_results = [j for j in self.jobs.values() if j.gather_failures >= 2]
         if live and (stalled or stuck_results):
@@ -416,7 +513,9 @@ class _Loop:
                         and job.unit not in stuck:
                     stuck.append(job.unit)
             for unit in stuck:
-                yield from self._submit(unit, workers=sorted(live))
+                done = self._submit(unit, workers=sorted(live))
+                if done is not None:
+                    yield done
                 for job in self.jobs.values():
                     if job.unit == unit:
                         job.duplicated = True  # one copy per unit: the first to finish wins
@@ -512,11 +611,12 @@ class Session:
         self._warmed.add(model.reference)
         self.start_seconds += time.perf_counter() - t0
 
-    def run(self, model: Model, tasks: Sequence[Task], timings: dict[str, float] | None = None
+    def run(self, model: Model, tasks: Iterable[Task], timings: dict[str, float] | None = None
             ) -> Iterator[tuple[Task, ChunkResult]]:
         """Evaluate ``tasks`` and yield (task, result) as each finishes (in completion order), each exactly once.
 
-        Every wait is bounded (:class:`Patience`, module docstring): a lost result is computed again or recorded
+        ``tasks`` is read as the window of chunks in flight moves on (a generator keeps only those in memory). Every
+        wait is bounded (:class:`Patience`, module docstring): a lost result is computed again or recorded
         failed with the full reason; a run whose cluster has no live worker for ``no_worker`` seconds records what
         remains as failed. It never hangs. ``timings["cluster_start"]``: what this call spent starting the session
         (0 when it was already open).
@@ -545,7 +645,7 @@ class Session:
         self._warmed.clear()
 
 
-def run_chunks(model: Model, tasks: Sequence[Task], *, scheduler: str, workers: int | None,
+def run_chunks(model: Model, tasks: Iterable[Task], *, scheduler: str, workers: int | None,
                timings: dict[str, float] | None = None,
                patience: Patience | None = None) -> Iterator[tuple[Task, ChunkResult]]:
     """Evaluate ``tasks`` in a :class:`Session` of their own (started and closed here): :meth:`Session.run`."""
