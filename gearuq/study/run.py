@@ -11,12 +11,13 @@ import os
 import shutil
 import time
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
+from numpy.typing import NDArray
 
 from . import checkpoints
 from .archive import Archive, archive_path, now, versions
@@ -319,24 +320,15 @@ def _evaluate(arch: Archive, study: Study, model: Model, session: Session, actua
     status = arch.read("status")
     todo = np.nonzero((status == Status.PENDING) | (status == Status.FAILED))[0]
     size = arch.chunk_size
-    names_in = arch.input_names()
-    tasks: list[Task] = []
-    for chunk in np.unique(todo // size):
-        sl = slice(chunk * size, min((chunk + 1) * size, n))
-        idx = todo[(todo >= sl.start) & (todo < sl.stop)]
-        values = {name: arch.read(name, sl) for name in names_in}
-        local = idx - sl.start
-        inputs = {k: np.asarray(v[local], dtype=float) for k, v in values.items()}
-        if model.seed_input is not None:
-            inputs[model.seed_input] = sample_seeds(study, idx)
-        tasks.append(Task(int(chunk), idx, inputs))
+    chunks = np.unique(todo // size)
+    tasks = _tasks(arch, study, model, todo, chunks)
     run_record["samples_to_evaluate"] = int(run_record.get("samples_to_evaluate", 0)) + int(todo.size)
     if not todo.size:
         return _Work(0, 0.0)
     sched = session.scheduler
     progress = Progress(int(todo.size), quiet, stream, workers=actual_workers if sched != "synchronous" else 1)
     where = f"local, {actual_workers} workers" if sched == "local" else sched
-    progress.message(f"{study.name}: {todo.size} of {n} samples to evaluate in {len(tasks)} chunks "
+    progress.message(f"{study.name}: {todo.size} of {n} samples to evaluate in {len(chunks)} chunks "
                      f"({where}) -> {path}")
     evaluated = 0
     compute = write = 0.0
@@ -359,6 +351,23 @@ def _evaluate(arch: Archive, study: Study, model: Model, session: Session, actua
         if key != "cluster_start" or key in round_timing:
             timing[key] = timing.get(key, 0.0) + value
     return _Work(evaluated, seconds)
+
+
+def _tasks(arch: Archive, study: Study, model: Model, todo: NDArray[np.intp], chunks: NDArray[np.intp]
+           ) -> Iterator[Task]:
+    """The chunks' tasks (their samples still to evaluate, with their inputs), each read from the archive when the
+    scheduler asks for it: only the chunks in flight are held in memory."""
+    size, n = arch.chunk_size, arch.n_samples
+    names_in = arch.input_names()
+    for chunk in chunks:
+        sl = slice(int(chunk) * size, min((int(chunk) + 1) * size, n))
+        lo, hi = np.searchsorted(todo, [sl.start, sl.stop])
+        idx = todo[lo:hi]
+        local = idx - sl.start
+        inputs = {name: np.asarray(arch.read(name, sl)[local], dtype=float) for name in names_in}
+        if model.seed_input is not None:
+            inputs[model.seed_input] = sample_seeds(study, idx)
+        yield Task(int(chunk), idx, inputs)
 
 
 def _stored_rate(arch: Archive, workers: int) -> float | None:
