@@ -3,6 +3,7 @@
     python benchmarks/scale.py            # N = 16384: 131,072 evaluations of the cheap model (about a minute)
     python benchmarks/scale.py --full     # N = 131072: 1,048,576 evaluations (the issue's size)
     python benchmarks/scale.py --chain 512  # the gear chain itself at N = 512 (4,096 evaluations), as a check
+    python benchmarks/scale.py --samples 16384 --chunk 32 --delay 0.05  # 4096 chunks that take 50 ms each
 
 The study is ``studies/sobol.toml``'s inputs (Ra over Table 2's grades with D and G from the calibration, torque,
 meshing_count) in a second-order Sobol' design (8 evaluations per base sample: N = 131072 gives 1,048,576), one
@@ -12,7 +13,8 @@ round at a fixed N, S1, ST and S2 with 1000 bootstrap resamples and the PAWN sec
 
 * ``gearuq plan``'s prediction (with its pilot) and the measured wall time of ``gearuq run`` end to end;
 * the run's phases from its run record (setup and design, archive template, cluster start, evaluation, writes,
-  analysis) and its peak memory summed over all its processes (the run, the scheduler, the workers);
+  analysis) and its peak memory summed over all its processes (the run, the scheduler, the workers), and the run
+  process's own peak and CPU seconds (it hosts the client and the local cluster's scheduler);
 * the analysis alone (``gearuq analyse``: S1, ST, S2, 1000 resamples, convergence, PAWN) with its peak memory;
 * the archive on disk (files, bytes).
 
@@ -78,6 +80,9 @@ def main() -> int:
     parser.add_argument("--samples", type=int, help="base samples N (default 16384, or 131072 with --full)")
     parser.add_argument("--chain", type=int, metavar="N", help="the gear chain at base samples N instead")
     parser.add_argument("--chunk", type=int, help="[execution] chunk_size (default 8192; 256 with --chain)")
+    parser.add_argument("--delay", type=float, default=0.0, metavar="S",
+                        help="the cheap model sleeps S seconds per chunk (a chunk as long as the chain's, without its "
+                             "CPU: what the run process does while chunks are in flight)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--runs", type=int, default=1, help="runs of the study (median of the wall times)")
     parser.add_argument("--keep", action="store_true", help="keep the archives (printed path)")
@@ -94,7 +99,8 @@ def main() -> int:
     path = tmp / f"{name}.toml"
     path.write_text(study_text(n, chunk, name))
     study = parse_study(path.read_text(), path)
-    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+           "GEARUQ_SURROGATE_DELAY": str(args.delay)}
     print(f"# scale: N = {n}, {study.n_evaluations:,} evaluations ({'gear chain' if chain else 'cheap model'}), "
           f"chunks of {chunk}, {args.workers} workers; load average {os.getloadavg()}")
     sys.path.insert(0, str(ROOT))
@@ -105,17 +111,20 @@ def main() -> int:
     plan_s = time.perf_counter() - t0
     for line in plan.lines():
         print(f"  plan: {line}")
-    walls, peaks = [], []
+    walls, peaks, owns = [], [], []
     out = tmp / "res"
     for k in range(args.runs):
         if out.exists():
             shutil.rmtree(out)
         how = ["-m", "gearuq"] if chain else [str(Path(__file__).resolve()), "--drive"]
+        own: dict[str, float] = {}
         wall, peak, _ = watched([sys.executable, *how, "run", str(path), "--out", str(out), "--quiet",
-                                 "--workers", str(args.workers)], env, ROOT)
+                                 "--workers", str(args.workers)], env, ROOT, own)
         walls.append(wall)
         peaks.append(peak)
-        print(f"  run {k + 1}: {wall:.1f} s end to end, peak memory {peak / GIB:.2f} GiB over all processes "
+        owns.append(own)
+        print(f"  run {k + 1}: {wall:.1f} s end to end, peak memory {peak / GIB:.2f} GiB over all processes; the run "
+              f"process (client and scheduler) {own['peak'] / GIB:.2f} GiB, {own['cpu']:.0f} s of CPU "
               f"(load average {os.getloadavg()[0]:.2f})")
     archive = out / f"{name}.zarr"
     import zarr
@@ -134,7 +143,9 @@ def main() -> int:
     size = sum((Path(d) / x).stat().st_size for d, _, f in os.walk(archive) for x in f)
     print(f"archive: {files:,} files, {size / 2**20:.0f} MiB on disk")
     print(json.dumps({"samples": n, "evaluations": study.n_evaluations, "chunk": chunk, "wall_s": wall,
-                      "plan_s": plan.wall_s, "peak_gib": max(peaks) / GIB, "analysis_s": a_wall,
+                      "plan_s": plan.wall_s, "peak_gib": max(peaks) / GIB,
+                      "run_process_peak_gib": max(o["peak"] for o in owns) / GIB,
+                      "run_process_cpu_s": statistics.median(o["cpu"] for o in owns), "analysis_s": a_wall,
                       "analysis_peak_gib": a_peak / GIB, "timing": record["timing"], "files": files,
                       "bytes": size}))
     if args.keep:

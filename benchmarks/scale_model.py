@@ -8,6 +8,8 @@ physics. Not a physical model: its numbers mean nothing beyond their spread (hea
 
 from __future__ import annotations
 
+import os
+import time
 from collections.abc import Mapping
 
 import numpy as np
@@ -43,6 +45,9 @@ class SurrogateChain(GearChainModel):
         return "benchmarks.scale_model:SurrogateChain"
 
     def evaluate(self, inputs: Mapping[str, NDArray[np.float64]]) -> Evaluation:
+        delay = float(os.environ.get("GEARUQ_SURROGATE_DELAY") or 0.0)
+        if delay > 0:  # scale.py --delay: a chunk that takes as long as the chain's, without using a core
+            time.sleep(delay)
         out = surrogate(inputs)
         n = len(next(iter(inputs.values())))
         return Evaluation({k: out[k] for k in self.outputs()}, [""] * n)
