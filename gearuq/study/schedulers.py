@@ -258,7 +258,7 @@ class _Loop:
     no_live_since: float | None = None
     last_check: float = 0.0
     window: int = 0
-    most_in_flight: int = 0  # the largest number of units in flight at once (the window holds it)
+    progressed: bool = False  # the last pass resolved a unit
     _keys: Iterator[int] = field(default_factory=count)
     _tag: str = field(default_factory=lambda: f"{os.getpid()}-{time.monotonic_ns()}")
 
@@ -298,7 +298,6 @@ class _Loop:
         """Submit ``unit`` (another copy of it with ``workers``); a unit that cannot be submitted is resolved as lost
         (the chunk it completes, if any, is returned)."""
         self.flying[unit] = None
-        self.most_in_flight = max(self.most_in_flight, len(self.flying))
         task = self._task(unit)
         key = f"gearuq-chunk-{unit[0]}-{'all' if unit[1] is None else unit[1]}-{next(self._keys)}-{self._tag}"
         where: dict[str, Any] = {"workers": workers, "allow_other_workers": True} if workers else {}
@@ -327,6 +326,7 @@ class _Loop:
         if unit not in self.flying:
             return None
         del self.flying[unit]
+        self.progressed = True
         chunk, pos = unit
         task = self.by_chunk[chunk]
         if pos is None:
@@ -400,7 +400,11 @@ class _Loop:
         processes; benchmarks/dask_overhead.py). Its waits are cancelled after each pass (:func:`_first_settled`)."""
         pending = [f for f in self.jobs if f.status in ("pending", "lost")]
         if not pending:
-            time.sleep(min(self.patience.poll, 0.2))
+            # every job settled: a window whose chunks finish while the caller writes (fast chunks) is sorted out at
+            # once; what the last pass could not sort out (a result held by a frozen worker) waits
+            collectable = any(f.status != "finished" or not j.on_stalled for f, j in self.jobs.items())
+            if not (collectable and self.progressed):
+                time.sleep(min(self.patience.poll, 0.2))
             return
         t0 = time.monotonic()
         try:
@@ -413,6 +417,7 @@ class _Loop:
     def _collect(self) -> Iterator[Done]:
         """Sort out every future in flight by its state; fetch finished results (at most one fetch may time out)."""
         budget = True
+        self.progressed = False
         for fut, job in list(self.jobs.items()):
             if fut not in self.jobs:  # released with its unit meanwhile
                 continue
