@@ -209,6 +209,27 @@ def _node_values(tl: Array, t: int) -> tuple[float, ...]:
             tl[t + WEAR_ERROR_RATE * LANES], tl[t + WEAR_ERROR_ACCELERATION * LANES])
 
 
+@inline_jitable
+def _state_deflections(W: Array, z: int, pl: Array, tl: Array, q: int, l: int, S1: float, C1: float, S2: float,
+                       C2: float, w1: float, w2: float) -> tuple[float, float, float, float]:
+    """delta, delta', delta_b, delta_b' of lane ``l``'s state in the rows from ``z`` (_Z or _T) with the tables at
+    node ``q`` and the long-period basis (S1, C1, S2, C2) there."""
+    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
+    k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
+    el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
+    return _deflections(W[(z + P) * LANES + l], W[(z + Y1) * LANES + l], W[(z + Y2) * LANES + l],
+                        W[(z + VP) * LANES + l], W[(z + VY1) * LANES + l], W[(z + VY2) * LANES + l], e, ed, el, eld,
+                        bl, ew, ewd)
+
+
+@inline_jitable
+def _step_ends(W: Array, l: int) -> tuple[float, ...]:
+    """Lane ``l``'s piece and deflections at both ends of the common step: mode, delta_a, delta_a', delta_b,
+    delta_b', and the back-flank delta_b, delta_b' at the end."""
+    return (W[_MODE * LANES + l], W[_D_A * LANES + l], W[_DD_A * LANES + l], W[_D_B * LANES + l],
+            W[_DD_B * LANES + l], W[_DB_B * LANES + l], W[_DDB_B * LANES + l])
+
+
 def lane_blocks(fields: list[Array]) -> Array:
     """Per-sample fields as ceil(n / LANES) lane blocks, written in one pass: ``fields`` are F arrays of shape
     (n, n_nodes); block b is the C-order flattening of (n_nodes, F, LANES), the last block padded with copies of
@@ -291,15 +312,10 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                     # the tables jump here (pairs in contact change): which piece? A loop of its own, for the two
                     # jumps of a mesh period: the branch in the stage loop below would stop it vectorising
                     for l in range(nl):
-                        kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
-                        k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
-                        el, eld, eldd = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
-                        d, dd, db, ddb = _deflections(W[(_Z + P) * LANES + l], W[(_Z + Y1) * LANES + l],
-                                                      W[(_Z + Y2) * LANES + l], W[(_Z + VP) * LANES + l],
-                                                      W[(_Z + VY1) * LANES + l], W[(_Z + VY2) * LANES + l], e, ed,
-                                                      el, eld, bl, ew, ewd)
+                        d, dd, db, ddb = _state_deflections(W, _Z, pl, tl, q, l, S1, C1, S2, C2, w1, w2)
                         mode = W[_MODE * LANES + l]
-                        new = mode_of(d, dd, db, ddb, k, c)
+                        new = mode_of(d, dd, db, ddb, tl[(q * N_TABLE_FIELDS + STIFFNESS) * LANES + l],
+                                      tl[(q * N_TABLE_FIELDS + DAMPING) * LANES + l])
                         if new != mode:
                             W[_MODE * LANES + l] = new
                             if keep:
@@ -515,13 +531,7 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                 # or in between on the step's cubic interpolant); the statistics of the step for the lanes that
                 # did not (by group); their new state
                 for l in range(nl):
-                    kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
-                    k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
-                    el, eld, _ = _long_period_error(a1, b1, a2, b2, S1, C1, S2, C2, w1, w2)
-                    d_b, dd_b, db_b, ddb_b = _deflections(W[(_T + P) * LANES + l], W[(_T + Y1) * LANES + l],
-                                                          W[(_T + Y2) * LANES + l], W[(_T + VP) * LANES + l],
-                                                          W[(_T + VY1) * LANES + l], W[(_T + VY2) * LANES + l], e, ed,
-                                                          el, eld, bl, ew, ewd)
+                    d_b, dd_b, db_b, ddb_b = _state_deflections(W, _T, pl, tl, q, l, S1, C1, S2, C2, w1, w2)
                     W[_D_B * LANES + l] = d_b
                     W[_DD_B * LANES + l] = dd_b
                     W[_DB_B * LANES + l] = db_b
@@ -533,13 +543,7 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         bl = pl[BACKLASH * LANES + l]
                         ew0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR) * LANES + l]  # e_w and its rate at the start node
                         ewd0 = tl[(q0 * N_TABLE_FIELDS + WEAR_ERROR_RATE) * LANES + l]
-                        mode = W[(_MODE) * LANES + l]
-                        d_a = W[(_D_A) * LANES + l]
-                        dd_a = W[(_DD_A) * LANES + l]
-                        d_b = W[(_D_B) * LANES + l]
-                        dd_b = W[(_DD_B) * LANES + l]
-                        db_b = W[(_DB_B) * LANES + l]
-                        ddb_b = W[(_DDB_B) * LANES + l]
+                        mode, d_a, dd_a, d_b, dd_b, db_b, ddb_b = _step_ends(W, l)
                         # left the piece by the end, or in between on the step's cubic interpolant (a contact or a
                         # flight shorter than the step)? Every candidate is computed and the piece's one selected:
                         # branches on the piece would keep the loop scalar
@@ -554,13 +558,7 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         W[_LEAVES * LANES + l] = 1.0 if leaves else 0.0
                 if keep:
                     for l in range(nl):
-                        mode = W[(_MODE) * LANES + l]
-                        d_a = W[(_D_A) * LANES + l]
-                        dd_a = W[(_DD_A) * LANES + l]
-                        d_b = W[(_D_B) * LANES + l]
-                        dd_b = W[(_DD_B) * LANES + l]
-                        db_b = W[(_DB_B) * LANES + l]
-                        ddb_b = W[(_DDB_B) * LANES + l]
+                        mode, d_a, dd_a, d_b, dd_b, db_b, ddb_b = _step_ends(W, l)
                         ok = W[_LEAVES * LANES + l] == 0.0
                         # the statistics of the step: _dynamics_scalar.accumulate_piece written out for the lanes
                         # that stay in their piece (the others are accumulated by the refinement)
@@ -607,13 +605,7 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                         n_vy1 = W[(_T + VY1) * LANES + l]
                         n_vy2 = W[(_T + VY2) * LANES + l]
                         n_vp = W[(_T + VP) * LANES + l]
-                        mode = W[(_MODE) * LANES + l]
-                        d_a = W[(_D_A) * LANES + l]
-                        dd_a = W[(_DD_A) * LANES + l]
-                        d_b = W[(_D_B) * LANES + l]
-                        dd_b = W[(_DD_B) * LANES + l]
-                        db_b = W[(_DB_B) * LANES + l]
-                        ddb_b = W[(_DDB_B) * LANES + l]
+                        mode, d_a, dd_a, d_b, dd_b, db_b, ddb_b = _step_ends(W, l)
                         ok = W[_LEAVES * LANES + l] == 0.0
                         F_a = W[_F_A * LANES + l]
                         Fd_a = W[_FD_A * LANES + l]
