@@ -566,14 +566,18 @@ class Session:
             # session: it is read when a worker dies. No MALLOC_TRIM_THRESHOLD_ for the workers: setting any glibc
             # malloc threshold disables the dynamic mmap threshold, so every large temporary array of the chain was
             # mmapped and page-faulted afresh (2.3 times slower evaluation, measured). The workers' statistical
-            # profiler samples every thread's stack every 10 ms: not needed here.
+            # profiler samples every thread's stack every 10 ms: not needed here. The event-loop tick (every 20 ms in
+            # every worker and in the run process, only to warn of a blocked loop) preempted the workers' evaluation
+            # about 100 times a second: at 1 s, a worker's wall time per evaluation fell from 1.13-1.14 to 1.09-1.10
+            # times its CPU time (docs/scale.md, "Inside the workers").
             environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
                        if k != "MALLOC_TRIM_THRESHOLD_"}
             settings.update({"distributed.scheduler.worker-saturation": 1.0,
                              "distributed.scheduler.allowed-failures": 1,
                              "distributed.deploy.lost-worker-timeout": "1h",
                              "distributed.nanny.pre-spawn-environ": environ,
-                             "distributed.worker.profile.enabled": False})
+                             "distributed.worker.profile.enabled": False,
+                             "distributed.admin.tick.interval": "1s"})
         return settings
 
     def _start(self) -> None:
