@@ -230,6 +230,15 @@ def _step_ends(W: Array, l: int) -> tuple[float, ...]:
             W[_DD_B * LANES + l], W[_DB_B * LANES + l], W[_DDB_B * LANES + l])
 
 
+def kernel_cached() -> bool:
+    """Whether numba's on-disk cache holds :func:`simulate_kernel` compiled from this source file: its first call in
+    a process then loads it (about 0.3 s) instead of compiling it (about 20 s). False when it cannot tell."""
+    try:
+        return bool(simulate_kernel._cache._cache_file._load_index())  # type: ignore[attr-defined]  # {}: missing or stale
+    except Exception:  # noqa: BLE001 - numba's cache internals: when they change, say "not cached" (the safe side)
+        return False
+
+
 def lane_blocks(fields: list[Array]) -> Array:
     """Per-sample fields as ceil(n / LANES) lane blocks, written in one pass: ``fields`` are F arrays of shape
     (n, n_nodes); block b is the C-order flattening of (n_nodes, F, LANES), the last block padded with copies of

@@ -42,8 +42,8 @@ from .surface import wear_roughness
 from .wear import profile_error, tooth_wear
 
 # OUTPUTS, SERIES, ... are re-exported here: gearuq.physics.chain is where the study layer and users import them
-__all__ = ["evaluate_chain", "paper_grid_inputs", "OUTPUTS", "SERIES", "DEFAULT_OUTPUTS", "SIDEBANDS", "ChainResult",
-           "output_coords"]
+__all__ = ["evaluate_chain", "paper_grid_inputs", "compile_kernels", "kernels_cached", "OUTPUTS", "SERIES",
+           "DEFAULT_OUTPUTS", "SIDEBANDS", "ChainResult", "output_coords"]
 
 
 @lru_cache(maxsize=16)
@@ -211,3 +211,17 @@ def paper_grid_inputs() -> dict[str, NDArray[np.float64]]:
     ra, n = np.meshgrid([0.4, 0.8, 1.6, 3.2], [0.0, 0.5e8, 1.0e8, 1.5e8], indexing="ij")
     return {"Ra": ra.ravel(), "meshing_count": n.ravel()}
 
+
+def kernels_cached() -> bool:
+    """Whether numba's on-disk cache holds the chain's dynamics kernel, compiled from this source (it takes about 20 s
+    to compile; the other kernels about 1 s)."""
+    from ._dynamics_kernel import kernel_cached
+
+    return kernel_cached()
+
+
+def compile_kernels() -> None:
+    """Compile (or load) every numba kernel of the chain, and leave it in numba's on-disk cache: one sample with
+    contact loss and VMD. Run by the study layer in a process of its own while it sets up a cold run."""
+    evaluate_chain({"torque": np.array([50.0])}, preset("paper", contact_loss=True),
+                   outputs=["vibration_max", "imf1_max"])

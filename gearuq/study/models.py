@@ -18,6 +18,7 @@ Models are frozen dataclasses: they are pickled to the Dask workers.
 from __future__ import annotations
 
 import importlib
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -91,6 +92,11 @@ class Model(Protocol):
 
     def warm(self) -> None:
         """Load (or compile) whatever the first evaluation would, before the timed work starts."""
+        ...
+
+    def compile_command(self) -> list[str] | None:
+        """A command that compiles, into the on-disk cache, what :meth:`warm` would otherwise compile in every worker;
+        None when nothing needs compiling. A local run starts it while it sets up and starts its workers."""
         ...
 
 
@@ -167,6 +173,13 @@ class GearChainModel:
 
         evaluate_chain({"torque": np.array([50.0])}, self.config, outputs=list(self.output_names))
 
+    def compile_command(self) -> list[str] | None:
+        from ..physics.chain import kernels_cached
+
+        if kernels_cached():
+            return None
+        return [sys.executable, "-c", "from gearuq.physics.chain import compile_kernels; compile_kernels()"]
+
 
 @dataclass(frozen=True)
 class EntryPointModel:
@@ -222,6 +235,9 @@ class EntryPointModel:
 
     def warm(self) -> None:
         """Nothing to warm: importing the entry in the worker is part of its first evaluation."""
+
+    def compile_command(self) -> list[str] | None:
+        return None
 
 
 def model_for(study: Study) -> GearChainModel | EntryPointModel:

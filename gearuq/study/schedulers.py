@@ -31,6 +31,7 @@ import asyncio
 import logging
 import os
 import socket
+import subprocess
 import time
 from collections import deque
 from collections.abc import Generator, Iterable, Iterator, Mapping, Sequence
@@ -547,6 +548,7 @@ class Session:
         self._cluster: Any = None
         self._config: Any = None
         self._warmed: set[str] = set()  # model references whose kernels the workers loaded
+        self._compiler: subprocess.Popen[bytes] | None = None  # compiles the kernels of a cold run (compile_command)
 
     def __enter__(self) -> Session:
         return self
@@ -609,10 +611,32 @@ class Session:
     def n_workers(self) -> int:
         return self.workers or os.cpu_count() or 1
 
+    def compile_ahead(self, model: Model) -> None:
+        """With cold kernels, compile them once, in a process of its own, while the run starts its local cluster: the
+        workers then load them, instead of every worker compiling them itself after the start (about 20 s)."""
+        command = model.compile_command() if self.scheduler == "local" else None
+        if command:
+            self._compiler = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                              stderr=subprocess.DEVNULL)
+
+    def _stop_compiler(self, wait: float) -> None:
+        compiler, self._compiler = self._compiler, None
+        if compiler is None:
+            return
+        try:
+            compiler.wait(timeout=wait)  # a failure only means that the workers compile for themselves
+        except subprocess.TimeoutExpired:
+            pass
+        finally:
+            if compiler.poll() is None:
+                compiler.kill()
+                compiler.wait()
+
     def _warm(self, model: Model) -> None:
         if model.reference in self._warmed:
             return
         t0 = time.perf_counter()
+        self._stop_compiler(self.patience.warm)
         try:
             self._client.sync(self._client._run, _warm, model, on_error="ignore", callback_timeout=self.patience.warm)
         except Exception:  # noqa: BLE001, S110 - warm-up is an optimisation; the tasks report real errors
@@ -636,6 +660,8 @@ class Session:
             return
         before = self.start_seconds
         if self._client is None:
+            if model.reference not in self._warmed and self._compiler is None:
+                self.compile_ahead(model)  # when the caller did not start it sooner
             self._start()
         self._warm(model)
         if timings is not None:  # cluster start and warm-up: not part of the evaluation phase
@@ -646,6 +672,7 @@ class Session:
 
     def close(self) -> None:
         """Close the client and the local cluster, each within a bound (idempotent)."""
+        self._stop_compiler(0.0)
         client, cluster, self._client, self._cluster = self._client, self._cluster, None, None
         _close(client, cluster, self.patience)
         config, self._config = self._config, None

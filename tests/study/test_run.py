@@ -392,3 +392,48 @@ def test_a_run_cut_off_between_rounds_closes_its_cluster(write_study, tmp_path, 
             execute_study(path, out=tmp_path / out, quiet=True)
         assert seen == [2], seen  # the cluster was up while the round's analysis ran
         assert not _cluster_processes()
+
+
+COLD_RUN = """
+import json
+import numpy as np
+from gearuq.physics.params import preset
+from gearuq.study.models import GearChainModel
+from gearuq.study.schedulers import Session, Task
+
+def compiled():
+    from gearuq.physics._dynamics_kernel import simulate_kernel
+    stats = simulate_kernel.stats
+    return [sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]
+
+model = GearChainModel(preset("paper", contact_loss=True), ("vibration_max",))
+ahead = model.compile_command() is not None
+with Session("local", 2) as session:
+    results = list(session.run(model, [Task(0, np.arange(2), {"torque": np.array([45.0, 55.0])})]))
+    workers = session._client.run(compiled)
+print(json.dumps({"ahead": ahead, "workers": list(workers.values()), "status": [int(s) for _, r in results
+                                                                               for s in r.status]}))
+"""
+
+
+@pytest.mark.slow
+def test_a_cold_run_compiles_the_kernel_once_ahead_and_every_worker_loads_it(tmp_path):
+    """An empty numba cache: the run compiles the dynamics kernel in one process of its own while its cluster starts,
+    and both workers load it from the cache (a hit, no compile); the next run finds it cached and starts none."""
+    import json
+
+    env = dict(ENV, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+
+    def cold_run() -> dict:
+        r = subprocess.run([sys.executable, "-c", COLD_RUN], env=env, cwd=ROOT, capture_output=True, text=True,
+                           timeout=_timing.bound(400))
+        assert r.returncode == 0, r.stderr[-3000:]
+        return json.loads(r.stdout.strip().splitlines()[-1])
+
+    first = cold_run()
+    assert first["ahead"] is True and first["status"] == [Status.OK, Status.OK]
+    assert len(first["workers"]) == 2
+    for hits, misses in first["workers"]:
+        assert (hits, misses) == (1, 0), first  # loaded from the cache the compiling process filled; never compiled
+    second = cold_run()
+    assert second["ahead"] is False and all(w == [1, 0] for w in second["workers"]), second
