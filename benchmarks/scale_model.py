@@ -55,6 +55,9 @@ class SurrogateChain(GearChainModel):
     def warm(self) -> None:
         """Nothing to compile."""
 
+    def compile_command(self) -> list[str] | None:
+        return None  # the surrogate uses no numba kernel: a cold cache must not start the chain's compile
+
 
 def surrogate_for(study: object) -> SurrogateChain:
     """``model_for`` of the benchmark: the surrogate with the study's chain configuration."""

@@ -222,6 +222,6 @@ def kernels_cached() -> bool:
 
 def compile_kernels() -> None:
     """Compile (or load) every numba kernel of the chain, and leave it in numba's on-disk cache: one sample with
-    contact loss and VMD. Run by the study layer in a process of its own while it sets up a cold run."""
+    contact loss and VMD. Run by the study layer in a process of its own while a cold run starts its workers."""
     evaluate_chain({"torque": np.array([50.0])}, preset("paper", contact_loss=True),
                    outputs=["vibration_max", "imf1_max"])

@@ -96,7 +96,7 @@ class Model(Protocol):
 
     def compile_command(self) -> list[str] | None:
         """A command that compiles, into the on-disk cache, what :meth:`warm` would otherwise compile in every worker;
-        None when nothing needs compiling. A local run starts it while it sets up and starts its workers."""
+        None when nothing needs compiling. A local run starts it while it starts its workers."""
         ...
 
 

@@ -223,45 +223,39 @@ def _execute(study: Study, path: Path, t_start: float, *, scheduler: str, worker
                                   "samples_to_evaluate": 0}
     marker = {"run_in_progress": {"start": run_record["start"], "command": command}}
     arch: Archive
-    # one scheduler session for every round (started when a round first has work), closed on every way out; with
-    # cold kernels it starts compiling them now, beside the setup
-    session = Session(sched, n_workers)
-    session.compile_ahead(model)
-    try:
-        if path.exists() and not (force and not (resume or extend)):
-            arch = Archive.open(path, read_only=False)
-            notes += _check_identity(arch, study, force)
-            kept = verify_kept(arch)
-            if kept:
-                shown = "; ".join(str(m) for m in kept[:3]) + (f"; ... ({len(kept)} in all)" if len(kept) > 3 else "")
-                raise ArchiveCorrupt(f"{path} is damaged (what it keeps does not match its hashes, its design or its "
-                                     f"analysis), so it is not used: {shown}. `python -m gearuq verify {path}` lists "
-                                     "everything; --force starts over")
-            arch.put_attrs(marker)
-            attrs = arch.attrs
-            current = int(attrs.get("samples") or study.samples or 0)
-            if study.samples is not None and current and current != study.samples:
-                study = study.with_samples(current)
-            cut_off = int(attrs.get("extending_to") or 0)
-            target = cut_off or (current * 2 if extend else 0)
-            if target:
-                if cut_off:
-                    progress.message(f"completing the extension to N = {cut_off} that was cut off"
-                                     + ("; run --extend again to double N further" if extend else ""))
-                study = _grow(arch, study, target, progress)
-        else:
-            if path.exists():  # --force without --resume or --extend
-                shutil.rmtree(path)
-            arch = Archive.create(path, study, build_design(study), model, command=command, attrs=marker)
-            if force:
-                progress.message(f"replaced {path}")
-        checkpoints.reached("archive_ready", path)
-    except BaseException:
-        session.close()
-        raise
+    if path.exists() and not (force and not (resume or extend)):
+        arch = Archive.open(path, read_only=False)
+        notes += _check_identity(arch, study, force)
+        kept = verify_kept(arch)
+        if kept:
+            shown = "; ".join(str(m) for m in kept[:3]) + (f"; ... ({len(kept)} in all)" if len(kept) > 3 else "")
+            raise ArchiveCorrupt(f"{path} is damaged (what it keeps does not match its hashes, its design or its "
+                                 f"analysis), so it is not used: {shown}. `python -m gearuq verify {path}` lists "
+                                 "everything; --force starts over")
+        arch.put_attrs(marker)
+        attrs = arch.attrs
+        current = int(attrs.get("samples") or study.samples or 0)
+        if study.samples is not None and current and current != study.samples:
+            study = study.with_samples(current)
+        cut_off = int(attrs.get("extending_to") or 0)
+        target = cut_off or (current * 2 if extend else 0)
+        if target:
+            if cut_off:
+                progress.message(f"completing the extension to N = {cut_off} that was cut off"
+                                 + ("; run --extend again to double N further" if extend else ""))
+            study = _grow(arch, study, target, progress)
+    else:
+        if path.exists():  # --force without --resume or --extend
+            shutil.rmtree(path)
+        arch = Archive.create(path, study, build_design(study), model, command=command, attrs=marker)
+        if force:
+            progress.message(f"replaced {path}")
+    checkpoints.reached("archive_ready", path)
     timing: dict[str, float] = {"setup": time.perf_counter() - t_start}
     evaluated = 0
     eval_seconds = 0.0
+    # one scheduler session for every round (started when a round first has work), closed on every way out
+    session = Session(sched, n_workers)
     try:
         while True:
             work = _evaluate(arch, study, model, session, actual_workers, path, quiet, stream, run_record, timing)

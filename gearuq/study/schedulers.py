@@ -32,6 +32,7 @@ import logging
 import os
 import socket
 import subprocess
+import sys
 import time
 from collections import deque
 from collections.abc import Generator, Iterable, Iterator, Mapping, Sequence
@@ -612,12 +613,22 @@ class Session:
         return self.workers or os.cpu_count() or 1
 
     def compile_ahead(self, model: Model) -> None:
-        """With cold kernels, compile them once, in a process of its own, while the run starts its local cluster: the
-        workers then load them, instead of every worker compiling them itself after the start (about 20 s)."""
-        command = model.compile_command() if self.scheduler == "local" else None
-        if command:
+        """With cold kernels, compile them once, in a process of its own, while the local cluster starts: the workers
+        then load them, instead of every worker compiling them itself (about 20 s each). Only an optimisation: a
+        command that cannot start, or fails, leaves the workers to compile for themselves."""
+        if self.scheduler != "local" or self._compiler is not None or model.reference in self._warmed:
+            return
+        compile_command = getattr(model, "compile_command", None)  # a Model of the user's may not have it
+        command = compile_command() if compile_command is not None else None
+        if not command:
+            return
+        # the import path of this process, as the spawned workers get it (not only PYTHONPATH and the folder)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        try:
             self._compiler = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                              stderr=subprocess.DEVNULL)
+                                              stderr=subprocess.DEVNULL, env=env)
+        except OSError:
+            self._compiler = None
 
     def _stop_compiler(self, wait: float) -> None:
         compiler, self._compiler = self._compiler, None
@@ -637,8 +648,9 @@ class Session:
             return
         t0 = time.perf_counter()
         self._stop_compiler(self.patience.warm)
+        left = max(self.patience.warm - (time.perf_counter() - t0), 1.0)  # one bound for the compile and the warm-up
         try:
-            self._client.sync(self._client._run, _warm, model, on_error="ignore", callback_timeout=self.patience.warm)
+            self._client.sync(self._client._run, _warm, model, on_error="ignore", callback_timeout=left)
         except Exception:  # noqa: BLE001, S110 - warm-up is an optimisation; the tasks report real errors
             pass
         self._warmed.add(model.reference)
@@ -660,8 +672,7 @@ class Session:
             return
         before = self.start_seconds
         if self._client is None:
-            if model.reference not in self._warmed and self._compiler is None:
-                self.compile_ahead(model)  # when the caller did not start it sooner
+            self.compile_ahead(model)  # a round has work: with cold kernels, compile them while the cluster starts
             self._start()
         self._warm(model)
         if timings is not None:  # cluster start and warm-up: not part of the evaluation phase
