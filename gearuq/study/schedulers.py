@@ -612,11 +612,11 @@ class Session:
     def n_workers(self) -> int:
         return self.workers or os.cpu_count() or 1
 
-    def compile_ahead(self, model: Model) -> None:
+    def _compile_ahead(self, model: Model) -> None:
         """With cold kernels, compile them once, in a process of its own, while the local cluster starts: the workers
         then load them, instead of every worker compiling them itself (about 20 s each). Only an optimisation: a
         command that cannot start, or fails, leaves the workers to compile for themselves."""
-        if self.scheduler != "local" or self._compiler is not None or model.reference in self._warmed:
+        if self.scheduler != "local" or self._compiler is not None:
             return
         compile_command = getattr(model, "compile_command", None)  # a Model of the user's may not have it
         command = compile_command() if compile_command is not None else None
@@ -672,7 +672,7 @@ class Session:
             return
         before = self.start_seconds
         if self._client is None:
-            self.compile_ahead(model)  # a round has work: with cold kernels, compile them while the cluster starts
+            self._compile_ahead(model)  # a round has work: with cold kernels, compile them while the cluster starts
             self._start()
         self._warm(model)
         if timings is not None:  # cluster start and warm-up: not part of the evaluation phase
