@@ -10,8 +10,9 @@ studies/sobol.toml) and samples over its ranges:
   worker processes;
 - the cost of resolving the switches of the contact-loss force law: the dynamics
   stage on the same samples with contact loss and with the linear mesh (which has
-  no switches), and at the earlier defaults (80 steps, 60 transient meshes), in
-  the same run, with the switches and refined sub-steps per sample;
+  no switches), at the earlier defaults (80 steps, 60 transient meshes), and with
+  every sample started static (the periodic start off), in the same run, with the
+  switches and refined sub-steps per sample;
 - the accuracy settings in use (steps per mesh, transient and record lengths);
 - the naive way on a few samples (scipy solve_ivp RK45 per sample, rtol 1e-6,
   plus vmdpy's VMD) and the speed ratio;
@@ -206,9 +207,10 @@ def main() -> None:
     configs = [("contact loss, switches resolved (default)", cfg),
             ("linear mesh, no switches", cfg.replace(contact_loss=False)),
             ("contact loss at the earlier defaults (80 steps, 60 transient)",
-             cfg.replace(steps_per_mesh=80, transient_meshes=60)),
+             cfg.replace(steps_per_mesh=80, transient_meshes=60, initial_state="static")),
             ("linear mesh at the earlier defaults", cfg.replace(contact_loss=False, steps_per_mesh=80,
-                                                                 transient_meshes=60))]
+                                                                 transient_meshes=60, initial_state="static")),
+            ("contact loss, every sample from the static start (until stop 23)", cfg.replace(initial_state="static"))]
     repeats = 2 * args.repeats + 1
     print(f"\ndynamics stage, one core, the same {len(sub['D'])} samples, median of {repeats} (interleaved):")
     results = dynamics_rates(sub, [c for _, c in configs], repeats)
@@ -218,6 +220,8 @@ def main() -> None:
     for default, earlier in ((0, 1), (2, 3)):
         print(f"  cost of the switch handling ({configs[default][0].split(' ', 2)[-1] if default else 'defaults'}): "
               f"{results[earlier][0] / results[default][0]:.2f}x the time of the linear mesh on the same samples")
+    print(f"  the periodic start of the samples that keep contact: {results[4][0] / results[0][0]:.2f}x the time of "
+          "the static start with its 100 transient meshes")
 
     par = parallel_throughput(inputs, args.workers, args.chunk)
     per_core_dyn = n / med["dynamics"]

@@ -97,6 +97,16 @@ def stage_rates(n: int, repeats: int) -> dict[str, float]:
     return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
 
 
+def separating_share(n: int) -> float:
+    """The share of the stage samples that separate (these start static and integrate the transient)."""
+    from benchmarks.chain import sobol_like_inputs
+    from gearuq.physics.chain import evaluate_chain
+    from gearuq.physics.params import preset
+
+    r = evaluate_chain(sobol_like_inputs(n), preset("paper", contact_loss=True), outputs=["contact_loss_fraction"])
+    return float(np.mean(r["contact_loss_fraction"] > 0.0))
+
+
 def vmd_iterations(n: int) -> float:
     from benchmarks.chain import sobol_like_inputs
     from gearuq.physics.chain import evaluate_chain
@@ -162,12 +172,17 @@ def main() -> None:
     cfg = preset("paper", contact_loss=True)
     geo = mesh_geometry(cfg.pair)
     grid = integration_grid(geo, cfg.settings.steps_per_mesh)
-    periods = cfg.settings.transient_meshes + geo.hunting_meshes
+    # the RK4 work actually done per evaluation: every sample integrates 11 mesh periods for the periodic start (the
+    # base run, 6 perturbed states, 2 x 2 long-period runs) and one of its orbit; a sample that separates then
+    # integrates the transient and the record from static equilibrium, the others the record alone
+    separating = separating_share(n)
+    periods = 12 + geo.hunting_meshes + separating * cfg.settings.transient_meshes
     dyn_flop = grid.n_sub * (periods * FLOP_RK4_SUBSTEP + geo.hunting_meshes * FLOP_STATS_SUBSTEP)
     iters = vmd_iterations(256)
     n_vmd = int(round(geo.hunting_meshes / geo.mesh_frequency * cfg.settings.vmd_sample_rate))
     vmd_flop = iters * cfg.settings.vmd_modes * n_vmd * FLOP_VMD_BIN_MODE_ITER
-    print(f"\nstages on one core, {n} samples, median of 3:")
+    print(f"\nstages on one core, {n} samples, median of 3 ({separating:.0%} of them separate: they start static and "
+          f"integrate {periods:.0f} mesh periods per evaluation on average, with the periodic start's 12):")
     print(f"  {'stage':<12}{'ms/eval':>9}{'evals/s':>9}{'MFLOP/eval':>12}{'GFLOP/s':>9}{'of 1-core dgemm':>17}")
     fraction: dict[str, float] = {}
     for stage, flop in (("stiffness", None), ("wear", None), ("dynamics", dyn_flop), ("vmd", vmd_flop),

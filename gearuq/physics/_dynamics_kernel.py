@@ -256,15 +256,16 @@ def lane_blocks(fields: list[Array]) -> Array:
 
 
 @numba.njit(cache=True, error_model="numpy")
-def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array,
-                    h_sub: Array, phase_span: Array, record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array,
-                    z0: Array, n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, lateral: bool,
-                    force_stats: bool, motion_stats: bool, uniform: Array,
-                    stats: Array) -> None:  # pragma: no cover - compiled; mirrored in numpy
+def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], par_lanes: Array, sin1: Array,
+                    cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array, record: NDArray[np.int64],
+                    jump: NDArray[np.bool_], par: Array, z0: Array, first: int, n_tr: int, n_rec: int, M: int,
+                    contact_loss: bool, keep_series: bool, lateral: bool, force_stats: bool, motion_stats: bool,
+                    uniform: Array, stats: Array, z_end: Array) -> None:  # pragma: no cover - compiled, mirrored
     """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, with the number of samples ``n`` in
-    place of ``tab``, and the tables and ``par`` also as lane blocks: ``tab_lanes`` (blocks, 3 n_sub x
-    N_TABLE_FIELDS x LANES) and ``par_lanes`` (blocks, N_PARAMETERS x LANES), both :func:`lane_blocks`. Fills
-    ``uniform`` and ``stats``.
+    place of ``tab``, and the tables and ``par`` also as lane blocks: ``tab_lanes`` (table blocks, 3 n_sub x
+    N_TABLE_FIELDS x LANES) and ``par_lanes`` (blocks, N_PARAMETERS x LANES), both :func:`lane_blocks`; block b
+    integrates samples b LANES ... with the tables of block ``table_block[b]`` (several blocks may share one: the
+    start states of the monodromy matrix). Fills ``uniform``, ``stats`` and ``z_end``.
 
     Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane (each followed by a loop
     for the DOFs off the line of action, which runs over no lanes without ``lateral``), the next check for a
@@ -286,8 +287,8 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
     ztrial = np.empty(N_STATE)
     st = np.empty(N_STATS)
     tab3 = np.empty((1, 3, N_TABLE_FIELDS))  # the three nodes of a sub-step of one lane, for the refinement
-    for b in range(tab_lanes.shape[0]):
-        tl = tab_lanes[b]
+    for b in range(par_lanes.shape[0]):
+        tl = tab_lanes[table_block[b]]
         pl = par_lanes[b]
         for l in range(LANES):
             i = min(b * LANES + l, n - 1)
@@ -300,7 +301,7 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
             for m in STATS_MINIMA:
                 W[(_ST + m) * LANES + l] = np.inf
             W[_MODE * LANES + l] = DRIVE if contact_loss else LINEAR  # static equilibrium start
-        for period in range(n_tr + n_rec):
+        for period in range(first, n_tr + n_rec):
             r1 = period % z1n
             r2 = period % z2n
             keep = period >= n_tr
@@ -716,6 +717,8 @@ def simulate_kernel(n: int, tab_lanes: Array, par_lanes: Array, sin1: Array, cos
                 W[(_ST + DEFLECTION_ABS_MAX) * LANES + l] = hi if hi > -lo else -lo
                 for m in range(N_STATS):
                     stats[i, m] = W[(_ST + m) * LANES + l]
+                for m in range(N_STATE):
+                    z_end[i, m] = W[(_Z + m) * LANES + l]
 
 
 __all__ = ["simulate_kernel", "lane_blocks", "LANES"]

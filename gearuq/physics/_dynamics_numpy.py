@@ -178,10 +178,11 @@ def _accumulate(st: Array, h: float, mode: NDArray[np.int64], ok: NDArray[np.boo
 
 
 def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array,
-                   record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array, z0: Array,
+                   record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array, z0: Array, first: int,
                    n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, lateral: bool,
-                   force_stats: bool, motion_stats: bool, uniform: Array, stats: Array) -> None:
-    """Integrate every sample; fill ``uniform`` (3 or 1, n, n_rec M) and ``stats`` (n, N_STATS) in place.
+                   force_stats: bool, motion_stats: bool, uniform: Array, stats: Array, z_end: Array) -> None:
+    """Integrate every sample from mesh period ``first`` (z0 the state at its start) to ``n_tr + n_rec``; fill
+    ``uniform`` (3 or 1, n, n_rec M), ``stats`` (n, N_STATS) and the end state ``z_end`` (n, N_STATE) in place.
 
     ``lateral``, ``force_stats`` and ``motion_stats`` are accepted for the kernel's signature: this reference path
     always integrates the DOFs off the line of action and accumulates every statistic (they feed nothing back, so
@@ -237,7 +238,7 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
         return _force_rate(mode, row[:, STIFFNESS], row[:, STIFFNESS_RATE], row[:, DAMPING], row[:, DAMPING_RATE],
                            d, dd, ddd, db, ddb, ddd + row[:, WEAR_ERROR_ACCELERATION])
 
-    for period in range(n_tr + n_rec):
+    for period in range(first, n_tr + n_rec):
         r1, r2 = period % sin1.shape[0], period % sin2.shape[0]
         keep = period >= n_tr
         for j, h in enumerate(h_sub):
@@ -304,3 +305,4 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
             z = z_new
     st[DEFLECTION_ABS_MAX] = np.maximum(st[DEFLECTION_MAX], -st[DEFLECTION_MIN])
     stats[:] = st.T
+    z_end[:] = z.T

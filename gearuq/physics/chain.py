@@ -134,7 +134,7 @@ def evaluate_chain(
     tables = dynamic_tables(geometry, grid, mesh, e_w, values, s, params.equivalent_mass)
     record = geometry.hunting_meshes * s.record_hunting_periods
     response = simulate(geometry, grid, tables, params, transient_meshes=s.transient_meshes, record_meshes=record,
-                        contact_loss=s.contact_loss, keep_series="deflection" in want,
+                        contact_loss=s.contact_loss, initial_state=s.initial_state, keep_series="deflection" in want,
                         statistics={OUTPUTS[n].statistics for n in want}, backend=backend)
     clock.lap("dynamics")
     # 7. features

@@ -35,8 +35,10 @@ interpolant, with the force law and damping switched exactly there. All inputs
 that are periodic in the mesh phase (k_m, c_m, short-period and wear errors,
 friction share) are tabulated at the RK4 stage nodes of one mesh period (and
 interpolated quadratically inside a sub-step where an event splits it); the
-long-period errors use exact sines. Start from static equilibrium with the
-mean stiffness, discard ``transient_meshes`` periods, record the rest.
+long-period errors use exact sines. The record starts after ``transient_meshes``
+periods: in the linear mesh's exact periodic steady state (:func:`_periodic_state`)
+for a sample that keeps contact, else after integrating them from static
+equilibrium with the mean stiffness (``initial_state`` of :func:`simulate`).
 """
 
 from __future__ import annotations
@@ -325,6 +327,146 @@ def _parameter_rows(params: DynamicParameters, geometry: MeshGeometry, n: int) -
     return rows
 
 
+class _Integrator:
+    """The integrator (compiled kernel or numpy path) with the batch's grid: ``tables(samples)`` lays out the tables
+    of some of the batch's samples, and ``run(tables, rows, par, z0, first, n_tr, n_rec, contact_loss, keep_series)``
+    integrates mesh periods ``first`` .. ``n_tr + n_rec`` of one start state per row of ``z0``, with the tables of
+    sample ``rows[i]`` of that layout and parameter row ``par[i]``. It returns the record, the statistics and the
+    end states. For the kernel, rows must come in blocks of LANES that each repeat a block of the layout's samples
+    (``_replicated``): the tables are then shared by the blocks, not copied."""
+
+    def __init__(self, backend: str, fields: list[NDArray[np.float64]], grid_args: tuple[Any, ...], M: int,
+                 lateral: bool, force_stats: bool, motion_stats: bool) -> None:
+        from ._dynamics_numpy import simulate_numpy
+
+        self.fields, self.grid_args, self.M = fields, grid_args, M
+        self.lateral, self.force_stats, self.motion_stats = lateral, force_stats, motion_stats
+        self.integrate: Callable[..., None] = simulate_numpy
+        self.lane_blocks: Callable[[list[NDArray[np.float64]]], NDArray[np.float64]] | None = None
+        self.lanes = 1
+        if backend != "numpy":
+            try:
+                from ._dynamics_kernel import LANES, lane_blocks, simulate_kernel
+            except ImportError:
+                if backend == "numba":
+                    raise
+            else:  # the kernel takes the number of samples, and the tables and parameters as lane blocks
+                self.integrate, self.lane_blocks, self.lanes = simulate_kernel, lane_blocks, LANES
+
+    def tables(self, samples: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
+        """The tables of ``samples`` (all, in order, when None): lane blocks for the kernel, stacked for numpy."""
+        if samples is not None and samples.size == 0:
+            return np.empty((0, 0))
+        fields = self.fields if samples is None else [f[samples] for f in self.fields]
+        return self.lane_blocks(fields) if self.lane_blocks is not None else np.stack(fields, axis=-1)
+
+    def run(self, tables: NDArray[np.float64], rows: NDArray[np.int64], par: NDArray[np.float64],
+            z0: NDArray[np.float64], first: int, n_tr: int, n_rec: int, contact_loss: bool, keep_series: bool, *,
+            lateral: bool | None = None, force_stats: bool | None = None) -> tuple[NDArray[np.float64],
+                                                                                 NDArray[np.float64],
+                                                                                 NDArray[np.float64]]:
+        n = rows.size
+        uniform = np.empty((layout.N_RECORDS if keep_series else 1, n, n_rec * self.M))
+        stats = np.full((n, layout.N_STATS), np.nan)
+        z_end = np.empty((n, layout.N_STATE))
+        if n == 0:
+            return uniform, stats, z_end
+        if self.lane_blocks is not None:
+            tables_in: tuple[Any, ...] = (n, tables, np.ascontiguousarray(rows[::self.lanes] // self.lanes),
+                                          self.lane_blocks([column[:, None] for column in par.T]))
+        else:
+            tables_in = (tables[rows],)
+        self.integrate(*tables_in, *self.grid_args, np.ascontiguousarray(par), np.ascontiguousarray(z0), int(first),
+                       int(n_tr), int(n_rec), self.M, bool(contact_loss), bool(keep_series),
+                       self.lateral if lateral is None else lateral,
+                       self.force_stats if force_stats is None else force_stats, self.motion_stats, uniform, stats,
+                       z_end)
+        return uniform, stats, z_end
+
+
+def _replicated(n: int, copies: int, lanes: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Rows of ``copies`` start states per sample, laid out as the kernel shares tables: for each block of ``lanes``
+    samples (the last padded with the last sample), ``copies`` consecutive blocks of them. Returns the sample of each
+    row and the copy it is."""
+    blocks = -(-n // lanes)
+    sample = np.minimum(np.arange(blocks * lanes), n - 1).reshape(blocks, 1, lanes)
+    rows = np.broadcast_to(sample, (blocks, copies, lanes)).reshape(-1)
+    copy = np.broadcast_to(np.arange(copies)[None, :, None], (blocks, copies, lanes)).reshape(-1)
+    return rows, copy
+
+
+#: The states perturbed for the monodromy matrix: those of the line of action, and those off it when integrated.
+_LINE_OF_ACTION = (layout.Y1, layout.Y2, layout.P, layout.VY1, layout.VY2, layout.VP)
+_OFF_THE_LINE = (layout.X1, layout.X2, layout.VX1, layout.VX2)
+_VELOCITIES = (layout.VY1, layout.VY2, layout.VP, layout.VX1, layout.VX2)
+_LONG_PERIOD = [layout.LONG_SIN_PINION, layout.LONG_COS_PINION, layout.LONG_SIN_GEAR, layout.LONG_COS_GEAR]
+
+
+def _solve_shifted(phi: NDArray[Any], shift: complex, rhs: NDArray[Any]) -> NDArray[np.complex128]:
+    """x with (shift I - Phi) x = rhs per sample, Phi (n, k, k), rhs (n, k): the line-of-action block first and the
+    states off it after (they do not act back on it), so that the line of action's values do not depend on whether
+    the states off it are integrated (bit for bit)."""
+    m = len(_LINE_OF_ACTION)
+    a = shift * np.eye(phi.shape[1]) - phi
+    x = np.empty(rhs.shape, dtype=complex)
+    x[:, :m] = np.linalg.solve(a[:, :m, :m], rhs[:, :m, None])[:, :, 0]
+    if phi.shape[1] > m:
+        coupled = rhs[:, m:] - (a[:, m:, :m] @ x[:, :m, None])[:, :, 0]
+        x[:, m:] = np.linalg.solve(a[:, m:, m:], coupled[:, :, None])[:, :, 0]
+    return x
+
+
+def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np.float64],
+                    z_static: NDArray[np.float64], teeth: tuple[int, int],
+                    record_start: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The linear mesh's exact steady state of the RK4 scheme (n, N_STATE): at the start of a mesh period without
+    the long-period errors, and with them at the start of mesh period ``record_start``.
+
+    Every input but the long-period errors is periodic in the mesh phase, so one mesh period of the scheme is an
+    affine map z -> Phi z + r. Its fixed point follows from one mesh period integrated from the static start z_s
+    and one from each perturbed state (the columns of the monodromy matrix Phi): (I - Phi)(z* - z_s) = z(T; z_s) -
+    z_s, one small solve per sample (Farkas, Periodic Motions, 1994, ch. 2; Nayfeh & Balachandran, Applied
+    Nonlinear Dynamics, 1995, sec. 3.2). A long-period error a sin(w t) + b cos(w t) of a shaft with z teeth is the
+    real part of (b - i a) e^(i w t), and w T = 2 pi / z: its steady response is the real part of e^(i w t) c(t)
+    with c mesh-periodic, so c(0) = (e^(2 pi i / z) - Phi)^-1 r_w, where r_w is the response over one mesh period
+    (from the same start) to that forcing and to its quadrature, less the base run's.
+    """
+    n = z_static.shape[0]
+    states = np.asarray(_LINE_OF_ACTION + (_OFF_THE_LINE if run.lateral else ()))
+    k = states.size
+    # perturbations of the size of the static displacements (velocities: that per 1/(2 pi f_m)); the map is
+    # affine, so the size only sets the rounding
+    scale = np.maximum(np.abs(z_static[:, layout.Y1]) + np.abs(z_static[:, layout.P]), 1e-12)
+    mesh_period = float(np.sum(run.grid_args[4]))
+    sizes = scale[:, None] * np.where(np.isin(states, _VELOCITIES), 2.0 * math.pi / mesh_period, 1.0)
+    copies = 1 + k + 4  # the base, the perturbations, and each shaft's error with its quadrature
+    rows, copy = _replicated(n, copies, run.lanes)
+    z0 = z_static[rows].copy()
+    perturbed = (copy >= 1) & (copy <= k)
+    z0[perturbed, states[copy[perturbed] - 1]] += sizes[rows[perturbed], copy[perturbed] - 1]
+    a1, b1, a2, b2 = (par[rows, m] for m in _LONG_PERIOD)
+    long_period = np.zeros((rows.size, 4))
+    zero = np.zeros(rows.size)
+    for c, values in enumerate(((a1, b1, zero, zero), (b1, -a1, zero, zero), (zero, zero, a2, b2),
+                                (zero, zero, b2, -a2))):
+        mine = copy == 1 + k + c
+        long_period[mine] = np.stack(values, axis=1)[mine]
+    p = par[rows].copy()
+    p[:, _LONG_PERIOD] = long_period
+    _, _, ends = run.run(tables, rows, p, z0, 0, 1, 0, False, False, force_stats=False)
+    end = np.empty((n, copies, k))
+    end[rows, copy] = ends[:, states]  # the padded lanes repeat the last sample, with the same values
+    phi = np.swapaxes(end[:, 1:1 + k] - end[:, :1], 1, 2) / sizes[:, None, :]  # column j: Phi e_j
+    z_mesh = z_static.copy()
+    z_mesh[:, states] += _solve_shifted(phi, 1.0, end[:, 0] - z_static[:, states]).real
+    z_record = z_mesh.copy()
+    for c, z in enumerate(teeth):
+        r = (end[:, 1 + k + 2 * c] - end[:, 0]) + 1j * (end[:, 2 + k + 2 * c] - end[:, 0])
+        amplitude = _solve_shifted(phi, np.exp(2j * math.pi / z), r)
+        z_record[:, states] += (np.exp(2j * math.pi * (record_start % z) / z) * amplitude).real
+    return z_mesh, z_record
+
+
 def simulate(
     geometry: MeshGeometry,
     grid: IntegrationGrid,
@@ -337,6 +479,7 @@ def simulate(
     keep_series: bool = False,
     statistics: Collection[str] | None = None,
     backend: str = "auto",
+    initial_state: str = "periodic",
 ) -> DynamicResponse:
     """Integrate the dynamic model for a batch of samples and record the kept window.
 
@@ -359,9 +502,18 @@ def simulate(
         Leaving a group out leaves every other result bit for bit the same.
     backend : {'auto', 'numba', 'numpy'}
         The compiled kernel, or the plain numpy path vectorised over samples (reference, slow).
+    initial_state : {'periodic', 'static'}
+        'static': every sample starts from static equilibrium at t = 0 and the record follows
+        ``transient_meshes`` periods. 'periodic': a sample whose linear-mesh steady state keeps contact
+        starts the record in it (:func:`_periodic_state`, plus the quasi-static response to the
+        long-period errors), which removes the transient's cost and its residual; the others (their
+        periodic orbit leaves the flank, or their record switches the force law) start static, as above.
+        The record is the same window of time either way.
     """
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend must be one of 'auto', 'numba', 'numpy'; got {backend!r}")
+    if initial_state not in ("periodic", "static"):
+        raise ValueError(f"initial_state must be 'periodic' or 'static'; got {initial_state!r}")
     if transient_meshes < 0 or record_meshes < 1:
         raise ValueError("transient_meshes must be >= 0 and record_meshes >= 1")
     groups = set(layout.STATISTIC_GROUPS) if statistics is None else {"deflection", *statistics}
@@ -370,7 +522,6 @@ def simulate(
     n = tables.stiffness.shape[0]
     M = grid.steps_per_mesh
     fm = geometry.mesh_frequency
-    h = (grid.end - grid.start) / fm
     s1, c1 = _long_period_basis(grid, geometry, geometry.pinion.teeth)
     s2, c2 = _long_period_basis(grid, geometry, geometry.gear.teeth)
     n_time = record_meshes * M
@@ -381,33 +532,38 @@ def simulate(
               for f in layout.TABLE_FIELDS]
     # the tables jump at the start of a sub-step whose start node is not the previous sub-step's end node
     jump = grid.node_index[:, 0] != np.roll(grid.node_index[:, 2], 1)
-    args = (
-        n,
-        np.ascontiguousarray(s1.reshape(s1.shape[0], -1)), np.ascontiguousarray(c1.reshape(c1.shape[0], -1)),
-        np.ascontiguousarray(s2.reshape(s2.shape[0], -1)), np.ascontiguousarray(c2.reshape(c2.shape[0], -1)),
-        np.ascontiguousarray(h), np.ascontiguousarray(grid.end - grid.start),
-        np.ascontiguousarray(grid.record), np.ascontiguousarray(jump),
-        _parameter_rows(params, geometry, n), np.ascontiguousarray(_initial_state(tables, grid, params)),
-        int(transient_meshes), int(record_meshes), M, bool(contact_loss), bool(keep_series), "lateral" in groups,
-        "force" in groups, "motion" in groups, uniform,
-        stats,
+    run = _Integrator(
+        backend, fields,
+        (np.ascontiguousarray(s1.reshape(s1.shape[0], -1)), np.ascontiguousarray(c1.reshape(c1.shape[0], -1)),
+         np.ascontiguousarray(s2.reshape(s2.shape[0], -1)), np.ascontiguousarray(c2.reshape(c2.shape[0], -1)),
+         np.ascontiguousarray((grid.end - grid.start) / fm), np.ascontiguousarray(grid.end - grid.start),
+         np.ascontiguousarray(grid.record), np.ascontiguousarray(jump)),
+        M, "lateral" in groups, "force" in groups, "motion" in groups,
     )
-    from ._dynamics_numpy import simulate_numpy
-
-    integrate: Callable[..., None] = simulate_numpy
-    tables_in: tuple[Any, ...] | None = None
-    if backend != "numpy":
-        try:
-            from ._dynamics_kernel import lane_blocks, simulate_kernel
-        except ImportError:
-            if backend == "numba":
-                raise
-        else:  # the kernel takes the number of samples, and the tables and parameters as lane blocks
-            integrate = simulate_kernel
-            tables_in = (n, lane_blocks(fields), lane_blocks([column[:, None] for column in args[9].T]))
-    if tables_in is None:  # the numpy path takes the tables stacked on a last axis
-        tables_in = (np.stack(fields, axis=-1),)
-    integrate(*tables_in, *args[1:])
+    par = _parameter_rows(params, geometry, n)
+    z_static = _initial_state(tables, grid, params)
+    everyone = np.arange(n)
+    static = everyone
+    if initial_state == "periodic":
+        batch = run.tables()
+        z_mesh, z_record = _periodic_state(run, batch, par, z_static, (geometry.pinion.teeth, geometry.gear.teeth),
+                                           transient_meshes)
+        lasting = everyone
+        if contact_loss:  # the samples whose mesh-periodic orbit (linear mesh) keeps a positive deflection
+            quiet = par.copy()
+            quiet[:, _LONG_PERIOD] = 0.0
+            orbit = run.run(batch, everyone, quiet, z_mesh, 0, 0, 1, False, False, force_stats=False)[1]
+            lasting = np.flatnonzero(orbit[:, layout.DEFLECTION_MIN] > 0.0)
+        rec, st, _ = run.run(run.tables(lasting), np.arange(lasting.size), par[lasting], z_record[lasting],
+                             transient_meshes, transient_meshes, record_meshes, contact_loss, keep_series)
+        # the long-period errors could still take a sample off its flank in the record: it starts again, below
+        kept = st[:, layout.CONTACT_SWITCHES] == 0
+        uniform[:, lasting[kept]], stats[lasting[kept]] = rec[:, kept], st[kept]
+        static = np.setdiff1d(everyone, lasting[kept])
+    if static.size:
+        rec, st, _ = run.run(run.tables(None if static.size == n else static), np.arange(static.size), par[static],
+                             z_static[static], 0, transient_meshes, record_meshes, contact_loss, keep_series)
+        uniform[:, static], stats[static] = rec, st
     for group, names in layout.STATISTIC_GROUPS.items():
         if group not in groups:
             stats[:, [STATS.index(name) for name in names]] = np.nan

@@ -301,10 +301,16 @@ class ModelSettings:
                                  source="[A] spec 6; chosen by the solve_ivp and step-halving tests",
                                  lower=16, upper=4096, integer=True)
     transient_meshes: int = _param(100, symbol="-", unit="-",
-                                   description="mesh periods integrated and discarded before the record "
-                                               "(100 = 0.125 s at 800 Hz)",
+                                   description="mesh periods before the record (100 = 0.125 s at 800 Hz); "
+                                               "integrated and discarded by the samples that start static",
                                    source="[A] spec 6; chosen by the longer-transient tests",
                                    lower=0, upper=100000, integer=True)
+    initial_state: str = _param("periodic", symbol="-", unit="-",
+                                description="'periodic': a sample whose linear-mesh steady state keeps contact "
+                                            "starts the record in it (monodromy over one mesh period, no "
+                                            "transient); the others, and every sample with 'static', start from "
+                                            "static equilibrium and integrate transient_meshes first",
+                                source="[A]; [L: Nayfeh-Balachandran 1995, 3.2]", choices=("periodic", "static"))
     record_hunting_periods: int = _param(1, symbol="-", unit="-",
                                          description="hunting periods (lcm(z1, z2) meshes) kept in the record",
                                          source="spec 6", lower=1, upper=100, integer=True)

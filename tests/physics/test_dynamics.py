@@ -105,8 +105,9 @@ def test_numba_kernel_matches_numpy_path_with_contact_loss():
 @pytest.mark.slow
 def test_batched_rk4_against_solve_ivp_dop853():
     """Three samples with wear error and time-varying stiffness: max and RMS within 0.1 % of DOP853 (rtol 1e-10)
-    integrated piece by piece between the switching instants, on the literal 12-state model."""
-    cfg = preset("paper", transient_meshes=20)
+    integrated piece by piece between the switching instants, on the literal 12-state model. Both start from static
+    equilibrium and integrate the same 20 transient meshes (the integrator is under test here, not the start)."""
+    cfg = preset("paper", transient_meshes=20, initial_state="static")
     samples = [
         {"Ra": [3.2], "meshing_count": [1.5e8]},
         {"Ra": [1.6], "meshing_count": [1.0e8], "torque": [40.0]},
@@ -118,6 +119,58 @@ def test_batched_rk4_against_solve_ivp_dop853():
         assert ours["vibration_max"][0] == pytest.approx(ref.max_abs, rel=1e-3), inputs
         assert ours["vibration_rms"][0] == pytest.approx(ref.rms, rel=1e-3), inputs
         assert ours["vibration_mean"][0] == pytest.approx(ref.mean, rel=1e-3), inputs
+
+
+PERIODIC_OUTPUTS = ["vibration_max", "vibration_rms", "vibration_mean", "transmission_error_pp", "mesh_force_max",
+                    "pinion_displacement_max", "pinion_displacement_x_rms", "mesh_harmonic_amplitude",
+                    "sideband_amplitude", "imf1_max", "imf1_ac_max"]
+
+
+def _long_static(cfg):
+    """Static start and three hunting periods more of transient: the record covers the same phases of both shafts."""
+    s = cfg.settings
+    return cfg.replace(initial_state="static", transient_meshes=s.transient_meshes + 3 * GEO.hunting_meshes)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_the_periodic_start_is_the_steady_state_that_a_long_static_transient_reaches(backend):
+    """Linear mesh, with the long-period errors and the lateral DOFs: the record from the periodic start (monodromy
+    over one mesh period, no transient) against static starts with 460 transient meshes, where every transient
+    has decayed below rounding. The default static 100 are 5e-9 off in the RMS; the periodic start must be 100
+    times closer."""
+    inputs = {"Ra": [3.2, 0.4, 1.6], "meshing_count": [1.5e8, 0.5e8, 1.0e8], "torque": [50.0, 35.0, 65.0]}
+    if backend == "numpy":  # the numpy path loops over time steps in Python: one sample
+        inputs = {k: v[:1] for k, v in inputs.items()}
+    cfg = preset("paper")
+    assert cfg.settings.initial_state == "periodic"
+    periodic = evaluate_chain(inputs, cfg, outputs=PERIODIC_OUTPUTS, series=("time",), backend=backend)
+    settled = evaluate_chain(inputs, _long_static(cfg), outputs=PERIODIC_OUTPUTS, series=("time",), backend=backend)
+    scale = np.max(np.abs(settled["deflection"]), axis=1, keepdims=True)
+    assert np.max(np.abs(periodic["deflection"] - settled["deflection"]) / scale) < 1e-10
+    for name in PERIODIC_OUTPUTS:
+        assert_allclose(periodic[name], settled[name], rtol=5e-11, atol=1e-10 * float(np.max(scale)), err_msg=name)
+    if backend == "numba":  # what the periodic start removes: the residual of the static start's 100 meshes
+        short = evaluate_chain(inputs, cfg.replace(initial_state="static"), outputs=["vibration_rms"])
+        assert np.max(np.abs(short["vibration_rms"] / settled["vibration_rms"] - 1.0)) > 1e-9
+
+
+def test_with_contact_loss_samples_that_separate_start_static_and_those_in_contact_start_periodic():
+    """Main-study samples, some separating: the separating ones take the static start, bit for bit; the others
+    match the long static transient as the linear mesh does."""
+    rng = np.random.default_rng(7)
+    inputs = {"D": rng.uniform(1.40, 1.60, 32), "G": np.exp(rng.uniform(np.log(3e-12), np.log(1.1e-11), 32)),
+              "torque": rng.uniform(35.0, 65.0, 32), "meshing_count": rng.uniform(0.5e8, 1.5e8, 32)}
+    cfg = preset("paper", contact_loss=True)
+    outs = ["vibration_max", "vibration_rms", "contact_loss_fraction", "imf1_max", "mesh_force_min"]
+    periodic = evaluate_chain(inputs, cfg, outputs=outs)
+    static = evaluate_chain(inputs, cfg.replace(initial_state="static"), outputs=outs)
+    settled = evaluate_chain(inputs, _long_static(cfg), outputs=outs)
+    separating = periodic["contact_loss_fraction"] > 0.0
+    assert 4 <= separating.sum() <= 28
+    for name in outs:
+        assert np.array_equal(periodic[name][separating], static[name][separating]), name
+        assert_allclose(periodic[name][~separating], settled[name][~separating], rtol=5e-11, atol=1e-16,
+                        err_msg=name)
 
 
 @pytest.mark.slow
