@@ -190,7 +190,7 @@ def _mesh_lines(multiples: list[float], mesh_frequency: float, sample_rate: floa
 
 
 def imf_decomposition(signal: Array, settings: ModelSettings, mesh_frequency: float, *, demeaned: bool,
-                      backend: str = "auto") -> VMDResult:
+                      reconstruct: int | None = None, backend: str = "auto") -> VMDResult:
     """VMD of the record in one of two readings, both deterministic and continuous in the inputs.
 
     ``demeaned=False`` (IMF1 of the deflection as it is, ``imf1_max``): mode 0 is held at zero
@@ -204,7 +204,8 @@ def imf_decomposition(signal: Array, settings: ModelSettings, mesh_frequency: fl
     The uniform start of the spec (0, 0.125, 0.25, 0.375 cycles per sample) let the modes change
     branch between neighbouring samples and under step halving (IMF1 jumping between about 800 Hz and
     100 Hz); these starts and holds were chosen by the continuity and step-halving tests of
-    ``tests/physics/test_imf.py``.
+    ``tests/physics/test_imf.py``. ``reconstruct``: the number of modes (from IMF1 up) returned in the time
+    domain (:func:`gearuq.physics.vmd.vmd`), default all.
     """
     K = settings.vmd_modes
     fs = settings.vmd_sample_rate
@@ -220,7 +221,7 @@ def imf_decomposition(signal: Array, settings: ModelSettings, mesh_frequency: fl
         dc = True
     return vmd(x, n_modes=K, alpha=settings.vmd_alpha, tol=settings.vmd_tolerance,
                max_iter=settings.vmd_max_iterations, dc=dc, init=init, hold=hold, periodic=True,
-               backend=backend)
+               reconstruct=reconstruct, backend=backend)
 
 
 def vmd_features(signal: Array, settings: ModelSettings, mesh_frequency: float, wanted: set[str],
@@ -232,7 +233,9 @@ def vmd_features(signal: Array, settings: ModelSettings, mesh_frequency: float, 
     as_is = {"imf1_max", "imf1_rms", "vmd_reconstruction_error", "vmd_iterations", "imf_centre_frequency",
              "imf_max", "imf"}
     if wanted & as_is:
-        res = imf_decomposition(signal, settings, mesh_frequency, demeaned=False, backend=backend)
+        every_mode = bool(wanted & {"vmd_reconstruction_error", "imf_max", "imf"})  # else IMF1 alone
+        res = imf_decomposition(signal, settings, mesh_frequency, demeaned=False,
+                                reconstruct=None if every_mode else 1, backend=backend)
         imf1 = res.modes[:, 0, :]
         # each only if wanted: the reductions over the modes cost as much as the ADMM iterations themselves
         if "imf1_max" in wanted:
@@ -247,9 +250,10 @@ def vmd_features(signal: Array, settings: ModelSettings, mesh_frequency: float, 
         out["imf_centre_frequency"] = res.centre_frequency * fs
         if "imf_max" in wanted:
             out["imf_max"] = np.max(np.abs(res.modes), axis=-1)
-        out["imf"] = res.modes
+        if every_mode:
+            out["imf"] = res.modes
     if wanted & {"imf1_ac_max", "imf1_ac_frequency"}:
-        res = imf_decomposition(signal, settings, mesh_frequency, demeaned=True, backend=backend)
+        res = imf_decomposition(signal, settings, mesh_frequency, demeaned=True, reconstruct=1, backend=backend)
         out["imf1_ac_max"] = np.max(np.abs(res.modes[:, 0, :]), axis=-1)
         out["imf1_ac_frequency"] = res.centre_frequency[:, 0] * fs
     return out

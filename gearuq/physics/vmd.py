@@ -329,6 +329,7 @@ def vmd(
     init: str | ArrayLike = "uniform",
     periodic: bool = False,
     hold: ArrayLike | None = None,
+    reconstruct: int | None = None,
     backend: str = "auto",
 ) -> VMDResult:
     r"""Variational Mode Decomposition of a batch of real signals [1]_.
@@ -366,6 +367,11 @@ def vmd(
         (below) is for a record that is not periodic, and would add edge effects
         to one that is. A decomposition of a periodic signal commutes with
         circular shifts of it.
+    reconstruct : int, optional
+        Transform only this many modes, those of the lowest centre frequencies,
+        back to the time domain (``modes`` then has that many); default all.
+        The inverse FFTs of the modes cost more than the iterations on this
+        package's signals, and IMF1 alone is often all that is wanted.
     backend : {'auto', 'numpy', 'numba'}
         ``'numba'``: compiled single-threaded kernel (compiled and cached on
         first use); ``'numpy'``: pure numpy, vectorised across the batch;
@@ -374,7 +380,7 @@ def vmd(
     Returns
     -------
     VMDResult
-        ``modes`` (n_signals, n_modes, n_time) in the signal's unit and
+        ``modes`` (n_signals, n_modes or ``reconstruct``, n_time) in the signal's unit and
         ``centre_frequency`` (n_signals, n_modes) [cycles per sample], both
         sorted by ascending centre frequency; ``iterations`` and
         ``converged`` (n_signals,).
@@ -451,6 +457,9 @@ def vmd(
         raise ValueError(f"signals must have n_time >= {_MIN_SAMPLES} samples; got n_time = {n_time}")
     n_modes = _require_int("n_modes", n_modes, 1)
     max_iter = _require_int("max_iter", max_iter, 1)
+    n_out = n_modes if reconstruct is None else _require_int("reconstruct", reconstruct, 1)
+    if n_out > n_modes:
+        raise ValueError(f"reconstruct must be at most n_modes = {n_modes}; got {n_out}")
     for name, value in (("alpha", alpha), ("tau", tau), ("tol", tol)):
         _require_scalar(name, value)
     alpha = float(require_positive("alpha", alpha))
@@ -506,22 +515,22 @@ def vmd(
             u_re, u_im, omega, iterations, converged,
         )
 
-    # 5. Hermitian spectrum (Nyquist bin 0), inverse FFT, crop the mirror.
-    spectrum = np.empty((n_signals, n_modes, n_mirror // 2 + 1), dtype=np.complex128)
-    spectrum.real[..., :n_bins] = u_re
-    spectrum.imag[..., :n_bins] = u_im
-    spectrum[..., n_bins:] = 0.0
-    del u_re, u_im
-    modes = np.ascontiguousarray(sfft.irfft(spectrum, n=n_mirror, axis=-1)[..., half : half + n_time])
-
-    # Sort by centre frequency (stable: a held DC mode stays first); most
-    # signals are already in order, so only the others are permuted.
+    # 5. Sort by centre frequency (stable: a held DC mode stays first; most signals are already in order, so
+    # only the others are permuted), then the Hermitian spectrum (Nyquist bin 0) of the modes wanted, inverse
+    # FFT, crop the mirror.
     order = np.argsort(omega, axis=1, kind="stable")
     unsorted = np.nonzero(np.any(order != np.arange(n_modes), axis=1))[0]
     if unsorted.size:
         perm = order[unsorted]
         omega[unsorted] = np.take_along_axis(omega[unsorted], perm, axis=1)
-        modes[unsorted] = np.take_along_axis(modes[unsorted], perm[:, :, None], axis=1)
+        u_re[unsorted] = np.take_along_axis(u_re[unsorted], perm[:, :, None], axis=1)
+        u_im[unsorted] = np.take_along_axis(u_im[unsorted], perm[:, :, None], axis=1)
+    spectrum = np.empty((n_signals, n_out, n_mirror // 2 + 1), dtype=np.complex128)
+    spectrum.real[..., :n_bins] = u_re[:, :n_out]
+    spectrum.imag[..., :n_bins] = u_im[:, :n_out]
+    spectrum[..., n_bins:] = 0.0
+    del u_re, u_im
+    modes = np.ascontiguousarray(sfft.irfft(spectrum, n=n_mirror, axis=-1)[..., half : half + n_time])
     return VMDResult(
         modes=modes,
         centre_frequency=omega,

@@ -260,6 +260,9 @@ def test_numba_backend_without_numba(monkeypatch):
         ({"init": [0.1, 0.2, 0.3, 0.5]}, "init"),
         ({"init": [0.1, 0.2, -0.3, 0.4]}, "init"),
         ({"periodic": 1}, "periodic"),
+        ({"reconstruct": 0}, "reconstruct"),
+        ({"reconstruct": 5}, "reconstruct"),
+        ({"reconstruct": 1.0}, "reconstruct"),
         ({"backend": "gpu"}, "backend"),
     ],
 )
@@ -315,3 +318,20 @@ def test_a_periodic_signal_decomposes_as_such_and_commutes_with_circular_shifts(
     mirrored = vmd(np.roll(x, 123, axis=-1), n_modes=4)
     assert np.abs(mirrored.modes - np.roll(vmd(x, n_modes=4).modes, 123, axis=-1)).max() > 1e-3 * np.abs(x).max()
     assert res.modes.shape == (1, 4, n)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("periodic", [False, True])
+def test_reconstructing_fewer_modes_returns_the_lowest_ones_bit_for_bit(backend, periodic):
+    """``reconstruct=k`` transforms back only the k modes of the lowest centre frequencies: exactly the first k of
+    the full result, also for signals whose modes end out of their start order (sorted before the transform)."""
+    signals = np.vstack([gear_batch(6), four_tones()[None, :]])
+    init = [0.3, 0.2, 0.1, 0.0]  # the reverse of the order they end in: every signal is sorted
+    full = vmd(signals, n_modes=4, init=init, periodic=periodic, backend=backend)
+    assert np.all(np.diff(full.centre_frequency, axis=1) >= 0.0)
+    for k in (1, 3):
+        part = vmd(signals, n_modes=4, init=init, periodic=periodic, reconstruct=k, backend=backend)
+        assert part.modes.shape == (7, k, N_TIME)
+        assert_array_equal(part.modes, full.modes[:, :k])
+        assert_array_equal(part.centre_frequency, full.centre_frequency)
+        assert_array_equal(part.iterations, full.iterations)
