@@ -399,6 +399,9 @@ def _replicated(n: int, copies: int, lanes: int) -> tuple[NDArray[np.int64], NDA
 _LINE_OF_ACTION = (layout.Y1, layout.Y2, layout.P, layout.VY1, layout.VY2, layout.VP)
 _OFF_THE_LINE = (layout.X1, layout.X2, layout.VX1, layout.VX2)
 _VELOCITIES = (layout.VY1, layout.VY2, layout.VP, layout.VX1, layout.VX2)
+#: Share of its own maximum that a sample's deflection and force keep on its mesh-periodic orbit, above which the
+#: record is integrated with the linear law (no checks for a switch of the contact-loss law).
+_CLEARANCE = 0.01
 _LONG_PERIOD = [layout.LONG_SIN_PINION, layout.LONG_COS_PINION, layout.LONG_SIN_GEAR, layout.LONG_COS_GEAR]
 
 
@@ -548,18 +551,38 @@ def simulate(
         batch = run.tables()
         z_mesh, z_record = _periodic_state(run, batch, par, z_static, (geometry.pinion.teeth, geometry.gear.teeth),
                                            transient_meshes)
-        lasting = everyone
+        lasting, clear = everyone, everyone
         if contact_loss:  # the samples whose mesh-periodic orbit (linear mesh) keeps a positive deflection
             quiet = par.copy()
             quiet[:, _LONG_PERIOD] = 0.0
-            orbit = run.run(batch, everyone, quiet, z_mesh, 0, 0, 1, False, False, force_stats=False)[1]
+            orbit = run.run(batch, everyone, quiet, z_mesh, 0, 0, 1, False, False, force_stats=True)[1]
             lasting = np.flatnonzero(orbit[:, layout.DEFLECTION_MIN] > 0.0)
-        rec, st, _ = run.run(run.tables(lasting), np.arange(lasting.size), par[lasting], z_record[lasting],
-                             transient_meshes, transient_meshes, record_meshes, contact_loss, keep_series)
-        # the long-period errors could still take a sample off its flank in the record: it starts again, below
-        kept = st[:, layout.CONTACT_SWITCHES] == 0
-        uniform[:, lasting[kept]], stats[lasting[kept]] = rec[:, kept], st[kept]
-        static = np.setdiff1d(everyone, lasting[kept])
+            # those far from the flank's edge (the long-period errors move delta by about 1e-4 of it) cannot switch
+            # the law in the record: they skip the checks, with the linear law, which is the drive flank's
+            o = orbit[lasting]
+            far = ((o[:, layout.DEFLECTION_MIN] > _CLEARANCE * o[:, layout.DEFLECTION_MAX])
+                   & (o[:, layout.FORCE_MIN] > _CLEARANCE * o[:, layout.FORCE_MAX]))
+            clear = lasting[far]
+        if clear.size:
+            rec, st, _ = run.run(run.tables(None if clear.size == n else clear), np.arange(clear.size), par[clear],
+                                 z_record[clear], transient_meshes, transient_meshes, record_meshes, False,
+                                 keep_series)
+            inside = np.ones(clear.size, dtype=bool)
+            if contact_loss:  # a sample that came near the edge after all is integrated with the checks below
+                inside = st[:, layout.DEFLECTION_MIN] > 0.5 * _CLEARANCE * st[:, layout.DEFLECTION_MAX]
+            uniform[:, clear[inside]], stats[clear[inside]] = rec[:, inside], st[inside]
+            clear = clear[inside]
+        if contact_loss:
+            lasting = np.setdiff1d(lasting, clear)
+            rec, st, _ = run.run(run.tables(lasting), np.arange(lasting.size), par[lasting], z_record[lasting],
+                                 transient_meshes, transient_meshes, record_meshes, True, keep_series)
+            # the long-period errors could still take a sample off its flank in the record: it starts static, below
+            kept = st[:, layout.CONTACT_SWITCHES] == 0
+            uniform[:, lasting[kept]], stats[lasting[kept]] = rec[:, kept], st[kept]
+            lasting = np.concatenate([clear, lasting[kept]])
+        else:
+            lasting = clear
+        static = np.setdiff1d(everyone, lasting)
     if static.size:
         rec, st, _ = run.run(run.tables(None if static.size == n else static), np.arange(static.size), par[static],
                              z_static[static], 0, transient_meshes, record_meshes, contact_loss, keep_series)

@@ -173,6 +173,32 @@ def test_with_contact_loss_samples_that_separate_start_static_and_those_in_conta
                         err_msg=name)
 
 
+def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(monkeypatch):
+    """A sample whose periodic orbit keeps its deflection and force above 1 % of their maxima is recorded with the
+    linear law (the drive flank's, without the checks for a switch): every output the same as with the checks."""
+    import gearuq.physics.dynamics as dynamics
+
+    rng = np.random.default_rng(3)
+    inputs = {"D": rng.uniform(1.40, 1.60, 24), "G": np.exp(rng.uniform(np.log(3e-12), np.log(1.1e-11), 24)),
+              "torque": rng.uniform(35.0, 65.0, 24), "meshing_count": rng.uniform(0.5e8, 1.5e8, 24)}
+    cfg = preset("paper", contact_loss=True)
+    calls = []
+    run = dynamics._Integrator.run
+
+    def spy(self, *args, **kwargs):
+        calls.append((args[1].size, bool(args[7])))  # (samples, contact_loss) of each integration
+        return run(self, *args, **kwargs)
+
+    monkeypatch.setattr(dynamics._Integrator, "run", spy)
+    fast = evaluate_chain(inputs, cfg, series=("time",))
+    records = calls[2:]  # after the monodromy and the orbit
+    assert records[0][1] is False and records[0][0] >= 12  # most skip the checks
+    monkeypatch.setattr(dynamics, "_CLEARANCE", np.inf)  # every sample with the checks
+    checked = evaluate_chain(inputs, cfg, series=("time",))
+    for name in fast.outputs:
+        assert np.array_equal(fast[name], checked[name], equal_nan=True), name
+
+
 @pytest.mark.slow
 def test_step_halving_changes_outputs_by_less_than_a_tenth_of_a_percent():
     inputs = {"Ra": [3.2, 3.2, 0.4], "meshing_count": [1.5e8, 0.5e8, 1.0e8]}
