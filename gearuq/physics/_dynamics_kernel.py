@@ -255,6 +255,24 @@ def lane_blocks(fields: list[Array]) -> Array:
     return out.reshape(blocks, -1)
 
 
+@numba.njit(cache=True)
+def gather_lane_blocks(blocks: Array, samples: NDArray[np.int64]) -> Array:  # pragma: no cover - compiled
+    """The lane blocks of ``samples`` (indices of the samples of ``blocks``, a :func:`lane_blocks` layout), in one
+    pass: what :func:`lane_blocks` of those samples' fields gives, the last block padded with the last sample."""
+    n = samples.shape[0]
+    width = blocks.shape[1] // LANES
+    out = np.empty((-(-n // LANES), blocks.shape[1]))
+    for j in range(out.shape[0] * LANES):
+        s = samples[min(j, n - 1)]
+        src = blocks[s // LANES]
+        dst = out[j // LANES]
+        lane = s % LANES
+        to = j % LANES
+        for r in range(width):
+            dst[r * LANES + to] = src[r * LANES + lane]
+    return out
+
+
 @numba.njit(cache=True, error_model="numpy")
 def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], par_lanes: Array, sin1: Array,
                     cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array, record: NDArray[np.int64],
@@ -721,4 +739,4 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     z_end[i, m] = W[(_Z + m) * LANES + l]
 
 
-__all__ = ["simulate_kernel", "lane_blocks", "LANES"]
+__all__ = ["simulate_kernel", "lane_blocks", "gather_lane_blocks", "LANES"]

@@ -343,22 +343,32 @@ class _Integrator:
         self.lateral, self.force_stats, self.motion_stats = lateral, force_stats, motion_stats
         self.integrate: Callable[..., None] = simulate_numpy
         self.lane_blocks: Callable[[list[NDArray[np.float64]]], NDArray[np.float64]] | None = None
+        self.gather: Callable[[NDArray[np.float64], NDArray[np.int64]], NDArray[np.float64]] | None = None
         self.lanes = 1
         if backend != "numpy":
             try:
-                from ._dynamics_kernel import LANES, lane_blocks, simulate_kernel
+                from ._dynamics_kernel import LANES, gather_lane_blocks, lane_blocks, simulate_kernel
             except ImportError:
                 if backend == "numba":
                     raise
             else:  # the kernel takes the number of samples, and the tables and parameters as lane blocks
                 self.integrate, self.lane_blocks, self.lanes = simulate_kernel, lane_blocks, LANES
+                self.gather = gather_lane_blocks
+        self._every: NDArray[np.float64] | None = None
 
     def tables(self, samples: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
-        """The tables of ``samples`` (all, in order, when None): lane blocks for the kernel, stacked for numpy."""
+        """The tables of ``samples`` (all, in order, when None): lane blocks for the kernel (those of a subset
+        gathered from the batch's in one pass), stacked for numpy."""
         if samples is not None and samples.size == 0:
             return np.empty((0, 0))
-        fields = self.fields if samples is None else [f[samples] for f in self.fields]
-        return self.lane_blocks(fields) if self.lane_blocks is not None else np.stack(fields, axis=-1)
+        if self.lane_blocks is None:
+            return np.stack(self.fields if samples is None else [f[samples] for f in self.fields], axis=-1)
+        if self._every is None:
+            self._every = self.lane_blocks(self.fields)
+        if samples is None:
+            return self._every
+        assert self.gather is not None
+        return self.gather(self._every, np.ascontiguousarray(samples, dtype=np.int64))
 
     def run(self, tables: NDArray[np.float64], rows: NDArray[np.int64], par: NDArray[np.float64],
             z0: NDArray[np.float64], first: int, n_tr: int, n_rec: int, contact_loss: bool, keep_series: bool, *,

@@ -249,3 +249,13 @@ def test_contact_loss_switch():
     assert nonlinear["mesh_force_min"][0] >= 0.0  # never below zero with contact loss on
     assert np.all(nonlinear["mesh_force"] >= 0.0)
     assert nonlinear["contact_loss_fraction"][0] > 0.0
+
+
+def test_the_lane_blocks_of_a_subset_gathered_from_the_batchs_are_those_of_its_fields():
+    from gearuq.physics._dynamics_kernel import LANES, gather_lane_blocks, lane_blocks
+
+    rng = np.random.default_rng(0)
+    fields = [rng.standard_normal((37, 9)) for _ in range(3)]
+    every = lane_blocks(fields)
+    for samples in (np.array([5]), np.arange(37), np.array([36, 0, 17, 17, 3] * 5), rng.permutation(37)[:LANES + 1]):
+        assert np.array_equal(gather_lane_blocks(every, samples), lane_blocks([f[samples] for f in fields]))
