@@ -409,6 +409,9 @@ def _replicated(n: int, copies: int, lanes: int) -> tuple[NDArray[np.int64], NDA
 _LINE_OF_ACTION = (layout.Y1, layout.Y2, layout.P, layout.VY1, layout.VY2, layout.VP)
 _OFF_THE_LINE = (layout.X1, layout.X2, layout.VX1, layout.VX2)
 _VELOCITIES = (layout.VY1, layout.VY2, layout.VP, layout.VX1, layout.VX2)
+#: A monodromy matrix whose spectral radius is within this of 1 (an undamped mesh: 1 to rounding) has no attracting
+#: periodic state to start from.
+_MARGINAL = 1e-6
 #: Share of its own maximum that a sample's deflection and force keep on its mesh-periodic orbit, above which the
 #: record is integrated with the linear law (no checks for a switch of the contact-loss law).
 _CLEARANCE = 0.01
@@ -431,9 +434,11 @@ def _solve_shifted(phi: NDArray[Any], shift: complex, rhs: NDArray[Any]) -> NDAr
 
 def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np.float64],
                     z_static: NDArray[np.float64], teeth: tuple[int, int],
-                    record_start: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                    record_start: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
     """The linear mesh's exact steady state of the RK4 scheme (n, N_STATE): at the start of a mesh period without
-    the long-period errors, and with them at the start of mesh period ``record_start``.
+    the long-period errors, and with them at the start of mesh period ``record_start``; and whether each sample has
+    one that its motion tends to (the spectral radius of the line of action's monodromy matrix below 1: an
+    undamped or parametrically unstable mesh has no such state, and starts static).
 
     Every input but the long-period errors is periodic in the mesh phase, so one mesh period of the scheme is an
     affine map z -> Phi z + r. Its fixed point follows from one mesh period integrated from the static start z_s
@@ -470,14 +475,19 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     end = np.empty((n, copies, k))
     end[rows, copy] = ends[:, states]  # the padded lanes repeat the last sample, with the same values
     phi = np.swapaxes(end[:, 1:1 + k] - end[:, :1], 1, 2) / sizes[:, None, :]  # column j: Phi e_j
+    m = len(_LINE_OF_ACTION)  # the states off the line of action do not act back on it, nor decide this
+    radius = np.max(np.abs(np.linalg.eigvals(phi[:, :m, :m])), axis=1)
+    attracting = np.isfinite(radius) & (radius < 1.0 - _MARGINAL)
+    a = np.flatnonzero(attracting)  # the others keep the static state (I - Phi may be singular for them)
+    phi, end = phi[a], end[a]
     z_mesh = z_static.copy()
-    z_mesh[:, states] += _solve_shifted(phi, 1.0, end[:, 0] - z_static[:, states]).real
+    z_mesh[a[:, None], states[None, :]] += _solve_shifted(phi, 1.0, end[:, 0] - z_static[a][:, states]).real
     z_record = z_mesh.copy()
     for c, z in enumerate(teeth):
         r = (end[:, 1 + k + 2 * c] - end[:, 0]) + 1j * (end[:, 2 + k + 2 * c] - end[:, 0])
         amplitude = _solve_shifted(phi, np.exp(2j * math.pi / z), r)
-        z_record[:, states] += (np.exp(2j * math.pi * (record_start % z) / z) * amplitude).real
-    return z_mesh, z_record
+        z_record[a[:, None], states[None, :]] += (np.exp(2j * math.pi * (record_start % z) / z) * amplitude).real
+    return z_mesh, z_record, attracting
 
 
 def simulate(
@@ -559,14 +569,14 @@ def simulate(
     static = everyone
     if initial_state == "periodic":
         batch = run.tables()
-        z_mesh, z_record = _periodic_state(run, batch, par, z_static, (geometry.pinion.teeth, geometry.gear.teeth),
-                                           transient_meshes)
-        lasting, clear = everyone, everyone
+        z_mesh, z_record, attracting = _periodic_state(run, batch, par, z_static,
+                                                       (geometry.pinion.teeth, geometry.gear.teeth), transient_meshes)
+        lasting = clear = np.flatnonzero(attracting)
         if contact_loss:  # the samples whose mesh-periodic orbit (linear mesh) keeps a positive deflection
             quiet = par.copy()
             quiet[:, _LONG_PERIOD] = 0.0
             orbit = run.run(batch, everyone, quiet, z_mesh, 0, 0, 1, False, False, force_stats=True)[1]
-            lasting = np.flatnonzero(orbit[:, layout.DEFLECTION_MIN] > 0.0)
+            lasting = np.flatnonzero(attracting & (orbit[:, layout.DEFLECTION_MIN] > 0.0))
             # those far from the flank's edge (the long-period errors move delta by about 1e-4 of it) cannot switch
             # the law in the record: they skip the checks, with the linear law, which is the drive flank's
             o = orbit[lasting]

@@ -173,6 +173,21 @@ def test_with_contact_loss_samples_that_separate_start_static_and_those_in_conta
                         err_msg=name)
 
 
+@pytest.mark.parametrize("contact_loss", [False, True])
+def test_an_undamped_mesh_has_no_periodic_state_to_start_from_and_starts_static(contact_loss):
+    """Without damping the monodromy matrix has its spectral radius at 1 (no state that the motion tends to; its
+    fixed point would hide the free vibration that never decays): every sample starts static, bit for bit; with
+    the mesh damped, the same samples start periodic."""
+    inputs = {"Ra": [3.2, 0.8, 1.6], "meshing_count": [1.5e8, 0.5e8, 1.0e8]}
+    cfg = preset("paper", contact_loss=contact_loss, mesh_damping_ratio=0.0, support_damping_ratio=0.0)
+    outs = ["vibration_max", "vibration_rms"]
+    for damping, same in ((0.0, True), (0.07, False)):
+        c = cfg.replace(mesh_damping_ratio=damping)
+        periodic = evaluate_chain(inputs, c, outputs=outs, series=("time",))
+        static = evaluate_chain(inputs, c.replace(initial_state="static"), outputs=outs, series=("time",))
+        assert np.array_equal(periodic["deflection"], static["deflection"]) is same, damping
+
+
 def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(monkeypatch):
     """A sample whose periodic orbit keeps its deflection and force above 1 % of their maxima is recorded with the
     linear law (the drive flank's, without the checks for a switch): every output the same as with the checks."""
