@@ -98,7 +98,8 @@ def stage_rates(n: int, repeats: int) -> dict[str, float]:
 
 
 def separating_share(n: int) -> float:
-    """The share of the stage samples that separate (these start static and integrate the transient)."""
+    """The share of the stage samples that separate (these start static and integrate the transient); by the
+    deflection, so a few that lose contact by the force alone (about 1 in 70 of these) are not counted."""
     from benchmarks.chain import sobol_like_inputs
     from gearuq.physics.chain import evaluate_chain
     from gearuq.physics.params import preset

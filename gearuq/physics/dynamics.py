@@ -432,6 +432,20 @@ def _solve_shifted(phi: NDArray[Any], shift: complex, rhs: NDArray[Any]) -> NDAr
     return x
 
 
+def _lateral_radius(par: NDArray[np.float64], mesh_period: float) -> NDArray[np.float64]:
+    """The spectral radius over one mesh period of the motion off the line of action, (n,): two oscillators
+    m x'' + c_b x' + k_b x = forcing, each decaying as exp(Re(lambda) T) with the slower root lambda of
+    m lambda^2 + c_b lambda + k_b = 0 (1 without support damping)."""
+    kb = par[:, layout.SUPPORT_STIFFNESS]
+    out = np.zeros(par.shape[0])
+    for damping, inverse_mass in ((layout.SUPPORT_DAMPING_PINION, layout.INVERSE_MASS_PINION),
+                                  (layout.SUPPORT_DAMPING_GEAR, layout.INVERSE_MASS_GEAR)):
+        half = 0.5 * par[:, damping] * par[:, inverse_mass]
+        slower = -half + np.sqrt(np.maximum(half * half - kb * par[:, inverse_mass], 0.0))
+        out = np.maximum(out, np.exp(slower * mesh_period))
+    return out
+
+
 def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np.float64],
                     z_static: NDArray[np.float64], teeth: tuple[int, int],
                     record_start: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
@@ -475,9 +489,14 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     end = np.empty((n, copies, k))
     end[rows, copy] = ends[:, states]  # the padded lanes repeat the last sample, with the same values
     phi = np.swapaxes(end[:, 1:1 + k] - end[:, :1], 1, 2) / sizes[:, None, :]  # column j: Phi e_j
-    m = len(_LINE_OF_ACTION)  # the states off the line of action do not act back on it, nor decide this
-    radius = np.max(np.abs(np.linalg.eigvals(phi[:, :m, :m])), axis=1)
-    attracting = np.isfinite(radius) & (radius < 1.0 - _MARGINAL)
+    m = len(_LINE_OF_ACTION)
+    finite = np.all(np.isfinite(phi[:, :m, :m]), axis=(1, 2))
+    radius = np.full(n, np.inf)
+    radius[finite] = np.max(np.abs(np.linalg.eigvals(phi[finite, :m, :m])), axis=1)
+    # the states off the line of action do not act back on it: their radius, that of two damped oscillators, is
+    # computed from the parameters, so that the choice is the same whether they are integrated or not
+    radius = np.maximum(radius, _lateral_radius(par, float(np.sum(run.grid_args[4]))))
+    attracting = radius < 1.0 - _MARGINAL
     a = np.flatnonzero(attracting)  # the others keep the static state (I - Phi may be singular for them)
     phi, end = phi[a], end[a]
     z_mesh = z_static.copy()
@@ -488,6 +507,30 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
         amplitude = _solve_shifted(phi, np.exp(2j * math.pi / z), r)
         z_record[a[:, None], states[None, :]] += (np.exp(2j * math.pi * (record_start % z) / z) * amplitude).real
     return z_mesh, z_record, attracting
+
+
+def _batch_integrator(geometry: MeshGeometry, grid: IntegrationGrid, tables: DynamicTables,
+                      params: DynamicParameters, backend: str, *, lateral: bool, force_stats: bool = False,
+                      motion_stats: bool = False) -> tuple[_Integrator, NDArray[np.float64], NDArray[np.float64]]:
+    """The integrator of a batch (its tables and grid), its parameter rows and its static start states."""
+    n = tables.stiffness.shape[0]
+    fm = geometry.mesh_frequency
+    s1, c1 = _long_period_basis(grid, geometry, geometry.pinion.teeth)
+    s2, c2 = _long_period_basis(grid, geometry, geometry.gear.teeth)
+    shape = tables.stiffness.shape
+    fields = [np.broadcast_to(np.asarray(getattr(tables, f), dtype=float), shape).reshape(n, -1)
+              for f in layout.TABLE_FIELDS]
+    # the tables jump at the start of a sub-step whose start node is not the previous sub-step's end node
+    jump = grid.node_index[:, 0] != np.roll(grid.node_index[:, 2], 1)
+    run = _Integrator(
+        backend, fields,
+        (np.ascontiguousarray(s1.reshape(s1.shape[0], -1)), np.ascontiguousarray(c1.reshape(c1.shape[0], -1)),
+         np.ascontiguousarray(s2.reshape(s2.shape[0], -1)), np.ascontiguousarray(c2.reshape(c2.shape[0], -1)),
+         np.ascontiguousarray((grid.end - grid.start) / fm), np.ascontiguousarray(grid.end - grid.start),
+         np.ascontiguousarray(grid.record), np.ascontiguousarray(jump)),
+        grid.steps_per_mesh, lateral, force_stats, motion_stats,
+    )
+    return run, _parameter_rows(params, geometry, n), _initial_state(tables, grid, params)
 
 
 def simulate(
@@ -545,26 +588,11 @@ def simulate(
     n = tables.stiffness.shape[0]
     M = grid.steps_per_mesh
     fm = geometry.mesh_frequency
-    s1, c1 = _long_period_basis(grid, geometry, geometry.pinion.teeth)
-    s2, c2 = _long_period_basis(grid, geometry, geometry.gear.teeth)
     n_time = record_meshes * M
     uniform = np.empty((layout.N_RECORDS if keep_series else 1, n, n_time))  # every column is written
     stats = np.full((n, layout.N_STATS), np.nan)
-    shape = tables.stiffness.shape
-    fields = [np.broadcast_to(np.asarray(getattr(tables, f), dtype=float), shape).reshape(n, -1)
-              for f in layout.TABLE_FIELDS]
-    # the tables jump at the start of a sub-step whose start node is not the previous sub-step's end node
-    jump = grid.node_index[:, 0] != np.roll(grid.node_index[:, 2], 1)
-    run = _Integrator(
-        backend, fields,
-        (np.ascontiguousarray(s1.reshape(s1.shape[0], -1)), np.ascontiguousarray(c1.reshape(c1.shape[0], -1)),
-         np.ascontiguousarray(s2.reshape(s2.shape[0], -1)), np.ascontiguousarray(c2.reshape(c2.shape[0], -1)),
-         np.ascontiguousarray((grid.end - grid.start) / fm), np.ascontiguousarray(grid.end - grid.start),
-         np.ascontiguousarray(grid.record), np.ascontiguousarray(jump)),
-        M, "lateral" in groups, "force" in groups, "motion" in groups,
-    )
-    par = _parameter_rows(params, geometry, n)
-    z_static = _initial_state(tables, grid, params)
+    run, par, z_static = _batch_integrator(geometry, grid, tables, params, backend, lateral="lateral" in groups,
+                                           force_stats="force" in groups, motion_stats="motion" in groups)
     everyone = np.arange(n)
     static = everyone
     if initial_state == "periodic":

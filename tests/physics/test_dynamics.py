@@ -136,8 +136,8 @@ def _long_static(cfg):
 def test_the_periodic_start_is_the_steady_state_that_a_long_static_transient_reaches(backend):
     """Linear mesh, with the long-period errors and the lateral DOFs: the record from the periodic start (monodromy
     over one mesh period, no transient) against static starts with 460 transient meshes, where every transient
-    has decayed below rounding. The default static 100 are 5e-9 off in the RMS; the periodic start must be 100
-    times closer."""
+    has decayed below rounding. The default static 100 are up to 2e-9 off in the RMS; the periodic start must be
+    within 5e-11 in every output."""
     inputs = {"Ra": [3.2, 0.4, 1.6], "meshing_count": [1.5e8, 0.5e8, 1.0e8], "torque": [50.0, 35.0, 65.0]}
     if backend == "numpy":  # the numpy path loops over time steps in Python: one sample
         inputs = {k: v[:1] for k, v in inputs.items()}
@@ -155,8 +155,8 @@ def test_the_periodic_start_is_the_steady_state_that_a_long_static_transient_rea
 
 
 def test_with_contact_loss_samples_that_separate_start_static_and_those_in_contact_start_periodic():
-    """Main-study samples, some separating: the separating ones take the static start, bit for bit; the others
-    match the long static transient as the linear mesh does."""
+    """Main-study samples, some separating: the separating ones (by the deflection, or by the force alone) take
+    the static start, bit for bit; the others match the long static transient as the linear mesh does."""
     rng = np.random.default_rng(7)
     inputs = {"D": rng.uniform(1.40, 1.60, 32), "G": np.exp(rng.uniform(np.log(3e-12), np.log(1.1e-11), 32)),
               "torque": rng.uniform(35.0, 65.0, 32), "meshing_count": rng.uniform(0.5e8, 1.5e8, 32)}
@@ -165,27 +165,59 @@ def test_with_contact_loss_samples_that_separate_start_static_and_those_in_conta
     periodic = evaluate_chain(inputs, cfg, outputs=outs)
     static = evaluate_chain(inputs, cfg.replace(initial_state="static"), outputs=outs)
     settled = evaluate_chain(inputs, _long_static(cfg), outputs=outs)
+    started_static = np.all([periodic[name] == static[name] for name in outs], axis=0)
     separating = periodic["contact_loss_fraction"] > 0.0
     assert 4 <= separating.sum() <= 28
+    assert np.all(started_static[separating]) and 4 <= (~started_static).sum()
     for name in outs:
-        assert np.array_equal(periodic[name][separating], static[name][separating]), name
-        assert_allclose(periodic[name][~separating], settled[name][~separating], rtol=5e-11, atol=1e-16,
+        assert_allclose(periodic[name][~started_static], settled[name][~started_static], rtol=5e-11, atol=1e-16,
                         err_msg=name)
 
 
 @pytest.mark.parametrize("contact_loss", [False, True])
-def test_an_undamped_mesh_has_no_periodic_state_to_start_from_and_starts_static(contact_loss):
-    """Without damping the monodromy matrix has its spectral radius at 1 (no state that the motion tends to; its
-    fixed point would hide the free vibration that never decays): every sample starts static, bit for bit; with
-    the mesh damped, the same samples start periodic."""
+def test_without_damping_there_is_no_periodic_state_to_start_from_and_the_start_is_static(contact_loss):
+    """No damping at all, or undamped supports (the motion off the line of action, whether integrated or not, is
+    then undamped), put a spectral radius of the monodromy matrix at 1: no state that the motion tends to (its
+    fixed point would hide a free vibration that never decays). Every sample then starts static, bit for bit.
+    Damped supports alone damp every mode of the line of action too (each moves the bearings): periodic."""
     inputs = {"Ra": [3.2, 0.8, 1.6], "meshing_count": [1.5e8, 0.5e8, 1.0e8]}
-    cfg = preset("paper", contact_loss=contact_loss, mesh_damping_ratio=0.0, support_damping_ratio=0.0)
-    outs = ["vibration_max", "vibration_rms"]
-    for damping, same in ((0.0, True), (0.07, False)):
-        c = cfg.replace(mesh_damping_ratio=damping)
-        periodic = evaluate_chain(inputs, c, outputs=outs, series=("time",))
-        static = evaluate_chain(inputs, c.replace(initial_state="static"), outputs=outs, series=("time",))
-        assert np.array_equal(periodic["deflection"], static["deflection"]) is same, damping
+    outs = ["vibration_max", "vibration_rms", "pinion_displacement_x_rms"]
+    for mesh, support, periodic_start in ((0.0, 0.0, False), (0.07, 0.0, False), (0.0, 0.05, True),
+                                          (0.07, 0.05, True)):
+        cfg = preset("paper", contact_loss=contact_loss, mesh_damping_ratio=mesh, support_damping_ratio=support)
+        periodic = evaluate_chain(inputs, cfg, outputs=outs, series=("time",))
+        static = evaluate_chain(inputs, cfg.replace(initial_state="static"), outputs=outs, series=("time",))
+        same = all(np.array_equal(periodic[n], static[n]) for n in ["deflection", *outs])
+        assert same is not periodic_start, (mesh, support)
+
+
+def test_the_periodic_state_returns_to_itself_over_a_hunting_period():
+    """The shooting condition itself: from the periodic state at the record's start (with the long-period errors),
+    one hunting period of the kernel ends in the same state, within 1e-12 of each state's size."""
+    import gearuq.physics.chain as chain
+    import gearuq.physics.dynamics as dynamics
+
+    seen = {}
+
+    def spy(*args, **kwargs):
+        seen["args"] = args
+        return simulate(*args, **kwargs)
+
+    chain_simulate, chain.simulate = chain.simulate, spy
+    try:
+        evaluate_chain({"Ra": np.geomspace(0.4, 3.2, 20), "meshing_count": np.linspace(0.5e8, 1.5e8, 20)},
+                       CFG, outputs=["vibration_max"])
+    finally:
+        chain.simulate = chain_simulate
+    geometry, grid, tables, params = seen["args"]
+    run, par, z_static = dynamics._batch_integrator(geometry, grid, tables, params, "auto", lateral=True)
+    n_tr = CFG.settings.transient_meshes
+    teeth = (geometry.pinion.teeth, geometry.gear.teeth)
+    _, start, attracting = dynamics._periodic_state(run, run.tables(), par, z_static, teeth, n_tr)
+    assert attracting.all()
+    _, _, end = run.run(run.tables(), np.arange(20), par, start, n_tr, n_tr, geometry.hunting_meshes, False, False)
+    size = np.max(np.abs(start), axis=0)
+    assert np.max(np.abs(end - start) / size) < 1e-12
 
 
 def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(monkeypatch):
