@@ -336,10 +336,10 @@ class _Integrator:
     (``_replicated``): the tables are then shared by the blocks, not copied."""
 
     def __init__(self, backend: str, fields: list[NDArray[np.float64]], grid_args: tuple[Any, ...], M: int,
-                 lateral: bool, force_stats: bool, motion_stats: bool) -> None:
+                 mesh_period: float, lateral: bool, force_stats: bool, motion_stats: bool) -> None:
         from ._dynamics_numpy import simulate_numpy
 
-        self.fields, self.grid_args, self.M = fields, grid_args, M
+        self.fields, self.grid_args, self.M, self.mesh_period = fields, grid_args, M, mesh_period
         self.lateral, self.force_stats, self.motion_stats = lateral, force_stats, motion_stats
         self.integrate: Callable[..., None] = simulate_numpy
         self.lane_blocks: Callable[[list[NDArray[np.float64]]], NDArray[np.float64]] | None = None
@@ -361,6 +361,8 @@ class _Integrator:
         gathered from the batch's in one pass), stacked for numpy."""
         if samples is not None and samples.size == 0:
             return np.empty((0, 0))
+        if samples is not None and np.array_equal(samples, np.arange(self.fields[0].shape[0])):
+            samples = None  # the whole batch in order: its own layout, not a copy
         if self.lane_blocks is None:
             return np.stack(self.fields if samples is None else [f[samples] for f in self.fields], axis=-1)
         if self._every is None:
@@ -372,9 +374,8 @@ class _Integrator:
 
     def run(self, tables: NDArray[np.float64], rows: NDArray[np.int64], par: NDArray[np.float64],
             z0: NDArray[np.float64], first: int, n_tr: int, n_rec: int, contact_loss: bool, keep_series: bool, *,
-            lateral: bool | None = None, force_stats: bool | None = None) -> tuple[NDArray[np.float64],
-                                                                                 NDArray[np.float64],
-                                                                                 NDArray[np.float64]]:
+            force_stats: bool | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                      NDArray[np.float64]]:
         n = rows.size
         uniform = np.empty((layout.N_RECORDS if keep_series else 1, n, n_rec * self.M))
         stats = np.full((n, layout.N_STATS), np.nan)
@@ -387,8 +388,7 @@ class _Integrator:
         else:
             tables_in = (tables[rows],)
         self.integrate(*tables_in, *self.grid_args, np.ascontiguousarray(par), np.ascontiguousarray(z0), int(first),
-                       int(n_tr), int(n_rec), self.M, bool(contact_loss), bool(keep_series),
-                       self.lateral if lateral is None else lateral,
+                       int(n_tr), int(n_rec), self.M, bool(contact_loss), bool(keep_series), self.lateral,
                        self.force_stats if force_stats is None else force_stats, self.motion_stats, uniform, stats,
                        z_end)
         return uniform, stats, z_end
@@ -469,8 +469,7 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     # perturbations of the size of the static displacements (velocities: that per 1/(2 pi f_m)); the map is
     # affine, so the size only sets the rounding
     scale = np.maximum(np.abs(z_static[:, layout.Y1]) + np.abs(z_static[:, layout.P]), 1e-12)
-    mesh_period = float(np.sum(run.grid_args[4]))
-    sizes = scale[:, None] * np.where(np.isin(states, _VELOCITIES), 2.0 * math.pi / mesh_period, 1.0)
+    sizes = scale[:, None] * np.where(np.isin(states, _VELOCITIES), 2.0 * math.pi / run.mesh_period, 1.0)
     copies = 1 + k + 4  # the base, the perturbations, and each shaft's error with its quadrature
     rows, copy = _replicated(n, copies, run.lanes)
     z0 = z_static[rows].copy()
@@ -495,7 +494,7 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     radius[finite] = np.max(np.abs(np.linalg.eigvals(phi[finite, :m, :m])), axis=1)
     # the states off the line of action do not act back on it: their radius, that of two damped oscillators, is
     # computed from the parameters, so that the choice is the same whether they are integrated or not
-    radius = np.maximum(radius, _lateral_radius(par, float(np.sum(run.grid_args[4]))))
+    radius = np.maximum(radius, _lateral_radius(par, run.mesh_period))
     attracting = radius < 1.0 - _MARGINAL
     a = np.flatnonzero(attracting)  # the others keep the static state (I - Phi may be singular for them)
     phi, end = phi[a], end[a]
@@ -528,7 +527,7 @@ def _batch_integrator(geometry: MeshGeometry, grid: IntegrationGrid, tables: Dyn
          np.ascontiguousarray(s2.reshape(s2.shape[0], -1)), np.ascontiguousarray(c2.reshape(c2.shape[0], -1)),
          np.ascontiguousarray((grid.end - grid.start) / fm), np.ascontiguousarray(grid.end - grid.start),
          np.ascontiguousarray(grid.record), np.ascontiguousarray(jump)),
-        grid.steps_per_mesh, lateral, force_stats, motion_stats,
+        grid.steps_per_mesh, 1.0 / fm, lateral, force_stats, motion_stats,
     )
     return run, _parameter_rows(params, geometry, n), _initial_state(tables, grid, params)
 
@@ -571,10 +570,10 @@ def simulate(
     initial_state : {'periodic', 'static'}
         'static': every sample starts from static equilibrium at t = 0 and the record follows
         ``transient_meshes`` periods. 'periodic': a sample whose linear-mesh steady state keeps contact
-        starts the record in it (:func:`_periodic_state`, plus the quasi-static response to the
-        long-period errors), which removes the transient's cost and its residual; the others (their
-        periodic orbit leaves the flank, or their record switches the force law) start static, as above.
-        The record is the same window of time either way.
+        starts the record in it (:func:`_periodic_state`, the long-period errors' steady response
+        included), which removes the transient's cost and its residual; the others (their periodic orbit
+        leaves the flank, their record switches the force law, or they have no attracting periodic state)
+        start static, as above. The record is the same window of time either way.
     """
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend must be one of 'auto', 'numba', 'numpy'; got {backend!r}")
@@ -612,7 +611,7 @@ def simulate(
                    & (o[:, layout.FORCE_MIN] > _CLEARANCE * o[:, layout.FORCE_MAX]))
             clear = lasting[far]
         if clear.size:
-            rec, st, _ = run.run(run.tables(None if clear.size == n else clear), np.arange(clear.size), par[clear],
+            rec, st, _ = run.run(run.tables(clear), np.arange(clear.size), par[clear],
                                  z_record[clear], transient_meshes, transient_meshes, record_meshes, False,
                                  keep_series)
             inside = np.ones(clear.size, dtype=bool)
@@ -632,7 +631,7 @@ def simulate(
             lasting = clear
         static = np.setdiff1d(everyone, lasting)
     if static.size:
-        rec, st, _ = run.run(run.tables(None if static.size == n else static), np.arange(static.size), par[static],
+        rec, st, _ = run.run(run.tables(static), np.arange(static.size), par[static],
                              z_static[static], 0, transient_meshes, record_meshes, contact_loss, keep_series)
         uniform[:, static], stats[static] = rec, st
     for group, names in layout.STATISTIC_GROUPS.items():
