@@ -278,7 +278,8 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array, record: NDArray[np.int64],
                     jump: NDArray[np.bool_], par: Array, z0: Array, first: int, n_tr: int, n_rec: int, M: int,
                     contact_loss: bool, keep_series: bool, lateral: bool, force_stats: bool, motion_stats: bool,
-                    uniform: Array, stats: Array, z_end: Array) -> None:  # pragma: no cover - compiled, mirrored
+                    out_rows: NDArray[np.int64], uniform: Array, stats: Array,
+                    z_end: Array) -> None:  # pragma: no cover - compiled, mirrored
     """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, with the number of samples ``n`` in
     place of ``tab``, and the tables and ``par`` also as lane blocks: ``tab_lanes`` (table blocks, 3 n_sub x
     N_TABLE_FIELDS x LANES) and ``par_lanes`` (blocks, N_PARAMETERS x LANES), both :func:`lane_blocks`; block b
@@ -543,10 +544,11 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     for l in range(LANES):
                         i = b * LANES + l
                         if i < n:
-                            uniform[RECORD_DEFLECTION, i, col] = W[(_REC + RECORD_DEFLECTION) * LANES + l]
+                            o = out_rows[i]
+                            uniform[RECORD_DEFLECTION, o, col] = W[(_REC + RECORD_DEFLECTION) * LANES + l]
                             if keep_series:
-                                uniform[RECORD_MESH_FORCE, i, col] = W[(_REC + RECORD_MESH_FORCE) * LANES + l]
-                                uniform[RECORD_PINION_DISPLACEMENT, i, col] = W[(_REC + RECORD_PINION_DISPLACEMENT)
+                                uniform[RECORD_MESH_FORCE, o, col] = W[(_REC + RECORD_MESH_FORCE) * LANES + l]
+                                uniform[RECORD_PINION_DISPLACEMENT, o, col] = W[(_REC + RECORD_PINION_DISPLACEMENT)
                                                                                 * LANES + l]
                 if not check:
                     for m in range(N_STATE * LANES):

@@ -180,9 +180,12 @@ def _accumulate(st: Array, h: float, mode: NDArray[np.int64], ok: NDArray[np.boo
 def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array,
                    record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array, z0: Array, first: int,
                    n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, lateral: bool,
-                   force_stats: bool, motion_stats: bool, uniform: Array, stats: Array, z_end: Array) -> None:
+                   force_stats: bool, motion_stats: bool, out_rows: NDArray[np.int64], uniform: Array, stats: Array,
+                   z_end: Array) -> None:
     """Integrate every sample from mesh period ``first`` (z0 the state at its start) to ``n_tr + n_rec``; fill
-    ``uniform`` (3 or 1, n, n_rec M), ``stats`` (n, N_STATS) and the end state ``z_end`` (n, N_STATE) in place.
+    rows ``out_rows`` (n,) of ``uniform`` (3 or 1, n_out, n_rec M), ``stats`` (n, N_STATS) and the end state
+    ``z_end`` (n, N_STATE) in place (the record goes straight to the caller's rows: a copy of it costs as much as a
+    quarter of the record's integration).
 
     ``lateral``, ``force_stats`` and ``motion_stats`` are accepted for the kernel's signature: this reference path
     always integrates the DOFs off the line of action and accumulates every statistic (they feed nothing back, so
@@ -256,9 +259,10 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
             f1 = derivative(z, row, F_a)
             if keep and record[j] >= 0:
                 col = (period - n_tr) * M + record[j]
-                uniform[RECORD_DEFLECTION, :, col] = d_a
+                uniform[RECORD_DEFLECTION, out_rows, col] = d_a
                 if keep_series:
-                    uniform[RECORD_MESH_FORCE, :, col], uniform[RECORD_PINION_DISPLACEMENT, :, col] = F_a, z[Y1]
+                    uniform[RECORD_MESH_FORCE, out_rows, col] = F_a
+                    uniform[RECORD_PINION_DISPLACEMENT, out_rows, col] = z[Y1]
             stages = []
             zs, ks = z, f1
             for stage, (node, f) in enumerate(((1, 0.5 * h), (1, 0.5 * h), (2, h))):

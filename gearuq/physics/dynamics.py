@@ -331,9 +331,10 @@ class _Integrator:
     """The integrator (compiled kernel or numpy path) with the batch's grid: ``tables(samples)`` lays out the tables
     of some of the batch's samples, and ``run(tables, rows, par, z0, first, n_tr, n_rec, contact_loss, keep_series)``
     integrates mesh periods ``first`` .. ``n_tr + n_rec`` of one start state per row of ``z0``, with the tables of
-    sample ``rows[i]`` of that layout and parameter row ``par[i]``. It returns the record, the statistics and the
-    end states. For the kernel, rows must come in blocks of LANES that each repeat a block of the layout's samples
-    (``_replicated``): the tables are then shared by the blocks, not copied."""
+    sample ``rows[i]`` of that layout and parameter row ``par[i]``. It returns the record (``into=(uniform,
+    out_rows)``: written into those rows of ``uniform`` and returned), the statistics and the end states. For the
+    kernel, rows must come in blocks of LANES that each repeat a block of the layout's samples (``_replicated``):
+    the tables are then shared by the blocks, not copied."""
 
     def __init__(self, backend: str, fields: list[NDArray[np.float64]], grid_args: tuple[Any, ...], M: int,
                  mesh_period: float, lateral: bool, force_stats: bool, motion_stats: bool) -> None:
@@ -374,10 +375,14 @@ class _Integrator:
 
     def run(self, tables: NDArray[np.float64], rows: NDArray[np.int64], par: NDArray[np.float64],
             z0: NDArray[np.float64], first: int, n_tr: int, n_rec: int, contact_loss: bool, keep_series: bool, *,
-            force_stats: bool | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                                      NDArray[np.float64]]:
+            force_stats: bool | None = None,
+            into: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None) -> tuple[
+                NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         n = rows.size
-        uniform = np.empty((layout.N_RECORDS if keep_series else 1, n, n_rec * self.M))
+        if into is None:
+            uniform, out_rows = np.empty((layout.N_RECORDS if keep_series else 1, n, n_rec * self.M)), np.arange(n)
+        else:  # the record of row i straight into row out_rows[i] of the caller's array
+            uniform, out_rows = into[0], np.ascontiguousarray(into[1], dtype=np.int64)
         stats = np.full((n, layout.N_STATS), np.nan)
         z_end = np.empty((n, layout.N_STATE))
         if n == 0:
@@ -389,8 +394,8 @@ class _Integrator:
             tables_in = (tables[rows],)
         self.integrate(*tables_in, *self.grid_args, np.ascontiguousarray(par), np.ascontiguousarray(z0), int(first),
                        int(n_tr), int(n_rec), self.M, bool(contact_loss), bool(keep_series), self.lateral,
-                       self.force_stats if force_stats is None else force_stats, self.motion_stats, uniform, stats,
-                       z_end)
+                       self.force_stats if force_stats is None else force_stats, self.motion_stats, out_rows, uniform,
+                       stats, z_end)
         return uniform, stats, z_end
 
 
@@ -610,30 +615,31 @@ def simulate(
             far = ((o[:, layout.DEFLECTION_MIN] > _CLEARANCE * o[:, layout.DEFLECTION_MAX])
                    & (o[:, layout.FORCE_MIN] > _CLEARANCE * o[:, layout.FORCE_MAX]))
             clear = lasting[far]
+        # each run writes its records straight into the samples' rows of ``uniform``; a sample that a later run
+        # takes over (it came near the edge, or switched the law) is written again there, and the static run is last
         if clear.size:
-            rec, st, _ = run.run(run.tables(clear), np.arange(clear.size), par[clear],
-                                 z_record[clear], transient_meshes, transient_meshes, record_meshes, False,
-                                 keep_series)
+            st = run.run(run.tables(clear), np.arange(clear.size), par[clear], z_record[clear], transient_meshes,
+                         transient_meshes, record_meshes, False, keep_series, into=(uniform, clear))[1]
             inside = np.ones(clear.size, dtype=bool)
             if contact_loss:  # a sample that came near the edge after all is integrated with the checks below
                 inside = st[:, layout.DEFLECTION_MIN] > 0.5 * _CLEARANCE * st[:, layout.DEFLECTION_MAX]
-            uniform[:, clear[inside]], stats[clear[inside]] = rec[:, inside], st[inside]
+            stats[clear[inside]] = st[inside]
             clear = clear[inside]
         if contact_loss:
             lasting = np.setdiff1d(lasting, clear)
-            rec, st, _ = run.run(run.tables(lasting), np.arange(lasting.size), par[lasting], z_record[lasting],
-                                 transient_meshes, transient_meshes, record_meshes, True, keep_series)
+            st = run.run(run.tables(lasting), np.arange(lasting.size), par[lasting], z_record[lasting],
+                         transient_meshes, transient_meshes, record_meshes, True, keep_series,
+                         into=(uniform, lasting))[1]
             # the long-period errors could still take a sample off its flank in the record: it starts static, below
             kept = st[:, layout.CONTACT_SWITCHES] == 0
-            uniform[:, lasting[kept]], stats[lasting[kept]] = rec[:, kept], st[kept]
+            stats[lasting[kept]] = st[kept]
             lasting = np.concatenate([clear, lasting[kept]])
         else:
             lasting = clear
         static = np.setdiff1d(everyone, lasting)
     if static.size:
-        rec, st, _ = run.run(run.tables(static), np.arange(static.size), par[static],
-                             z_static[static], 0, transient_meshes, record_meshes, contact_loss, keep_series)
-        uniform[:, static], stats[static] = rec, st
+        stats[static] = run.run(run.tables(static), np.arange(static.size), par[static], z_static[static], 0,
+                                transient_meshes, record_meshes, contact_loss, keep_series, into=(uniform, static))[1]
     for group, names in layout.STATISTIC_GROUPS.items():
         if group not in groups:
             stats[:, [STATS.index(name) for name in names]] = np.nan

@@ -95,6 +95,10 @@ def path_average(grid: IntegrationGrid, values: Array) -> Array:
     return (new + old) / (1.0 + np.sum(w[0, double]))
 
 
+#: Rows of the record transformed at a time in :func:`deflection_fourier`.
+_FFT_ROWS = 64
+
+
 def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_error: Array, n_bins: int,
                        record_meshes: int) -> NDArray[np.complex128]:
     """Fourier coefficients c_k of delta over the record, k = 0..n_bins-1 (bin k <-> k / record length).
@@ -103,6 +107,9 @@ def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_er
     the uniformly sampled q is free of the aliasing that the jumps of e_w would cause; e_w is exactly
     mesh-periodic, so its coefficients (Simpson per sub-step, one-sided at the jumps) enter only at the
     mesh harmonics k = m * record_meshes. ``wear_error`` (n, n_nodes) is e_w at the grid's stage nodes.
+
+    The DFT of q is that of delta plus that of e_w at the uniform nodes, which repeats every mesh period:
+    its coefficients are those of one period, at the mesh harmonics only, so q is never formed.
     """
     M = grid.steps_per_mesh
     start_node = np.full(M, -1, dtype=np.int64)
@@ -110,9 +117,12 @@ def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_er
     start_node[grid.record[rec]] = grid.node_index[rec, 0]
     ew_uniform = wear_error[:, start_node]  # (n, M): e_w at each uniform node (the side the kernel used)
     n, n_time = response.deflection.shape
-    q = (response.deflection.reshape(n, record_meshes, M) + ew_uniform[:, None, :]).reshape(n, n_time)
-    c = sfft.rfft(q, axis=-1)[:, :n_bins] / n_time
+    c = np.empty((n, n_bins), dtype=complex)
+    for lo in range(0, n, _FFT_ROWS):  # rows at a time: each transform is several times the bins kept
+        c[lo:lo + _FFT_ROWS] = sfft.rfft(response.deflection[lo:lo + _FFT_ROWS], axis=-1)[:, :n_bins]
+    c /= n_time
     harmonics = np.arange(0, (n_bins - 1) // record_meshes + 1)
+    c[:, harmonics * record_meshes] += sfft.rfft(ew_uniform, axis=-1)[:, harmonics] / M
     w = grid.end - grid.start
     u = np.stack([grid.start, 0.5 * (grid.start + grid.end), grid.end], axis=-1)  # (n_sub, 3)
     ew = wear_error[:, grid.node_index]  # (n, n_sub, 3)
