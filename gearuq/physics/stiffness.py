@@ -441,10 +441,11 @@ def _solve_rough(geometry: MeshGeometry, grid: PhaseGrid, consts: FractalContact
         return 1.0 / _contact_from_state(mode, st, kappa[sm], lam, k_h)[0]
 
     single = ~double[node]
-    if single.any():  # one pair carries F: the same load at every such node, so one solve per sample
+    # one pair carrying F: the same load at every such node, so one solve per sample
+    u_sample = _solve_single(consts, below, F_tot, np.log(consts.area_elastic) + 20.0, rtol=rtol)
+    st = _rough_state(consts, below, u_sample)
+    if single.any():
         sm, nd = smp[single], node[single]
-        u_sample = _solve_single(consts, below, F_tot, np.log(consts.area_elastic) + 20.0, rtol=rtol)
-        st = _rough_state(consts, below, u_sample)
         pair_force[sm, nd, 0] = F_tot[sm]
         contact_k[sm, nd, 0] = contact(_RoughState(st.F[sm], st.dF[sm], st.K[sm], st.dK[sm]), sm, nd, 0, F_tot[sm])
         spot[sm, nd, 0] = np.exp(u_sample)[sm]
@@ -456,8 +457,11 @@ def _solve_rough(geometry: MeshGeometry, grid: PhaseGrid, consts: FractalContact
         hz = c_s[nd] + 1.0 / k_h
         b = coup[sm, nd]
         share = (hz[:, 1] - b) / (hz[:, 0] + hz[:, 1] - 2.0 * b)
-        u1 = _solve_single(ca, ba, F * share, np.log(ca.area_elastic) + 20.0, rtol=1e-6)
-        u2 = _solve_single(ca, ba, F * (1.0 - share), np.log(ca.area_elastic) + 20.0, rtol=1e-6)
+        # the spots of the Hertz shares from the one-pair spot by the local power law F ~ a_L^s, s = d ln F / d ln a_L
+        # (the Hertz sharing is itself some 1e-2 off the rough one, which the Newton iteration below corrects)
+        slope = (st.dF / st.F)[sm]
+        u1 = u_sample[sm] + np.log(share) / slope
+        u2 = u_sample[sm] + np.log1p(-share) / slope
         u1, u2 = _newton_pair(ca, ba, F, kappa[sm], b, c_s[nd, 0], c_s[nd, 1], rho1[nd], rho2[nd],
                               u1, u2, mode, k_h, E_star, rtol)
         st1, st2 = _rough_state(ca, ba, u1), _rough_state(ca, ba, u2)

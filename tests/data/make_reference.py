@@ -8,6 +8,11 @@ Samples: the paper's 4 x 4 grid (Ra 0.4..3.2 um x N 0..1.5e8, linear mesh, inclu
 separate (every switch of the force law is found to rounding in both paths, so impacts no longer amplify
 rounding differences) and 2 in back-flank contact (Ra 3.2 at N = 1.5e8 with a 20 um backlash, and the
 roughest, most loaded and most worn corner of the main study with the default 0.1 mm).
+
+That corner sample is chaotic: its record depends on the rounding of its inputs (a change of 8e-16 in the
+mesh stiffness moves its RMS by 3 % and its back-flank fraction from 0.035 to 0.045). It still pins the
+kernel to the numpy path, which do the same arithmetic, but any change to the rounding of the stiffness,
+wear or tables regenerates this file.
 """
 
 from __future__ import annotations
