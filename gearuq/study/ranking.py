@@ -119,6 +119,9 @@ def ranking(ds: Any) -> list[OutputRanking]:
     """The ranking of every output of an archive's (or :func:`gearuq.analyse`'s) Sobol' analysis."""
     if "ST" not in ds or "factor" not in ds.dims:
         return []
+    # the indices are small: read them all in one compute (each ``.values`` of a lazy archive variable is a dask
+    # compute of its own, several hundred of them here)
+    ds = ds.assign(dict(ds[[k for k, v in ds.data_vars.items() if "sample" not in v.dims]].compute().data_vars))
     members = factor_inputs(ds) if "input" in ds.coords or ds.attrs.get("groups") else {}
     factors = [str(f) for f in ds["factor"].values]
     attrs = ds["ST"].attrs
