@@ -25,6 +25,7 @@ chosen so that the chain reproduces the paper's reported magnitudes.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -470,20 +471,28 @@ def preset(name: str = "paper", **changes: Any) -> ModelConfig:
     return ModelConfig(preset=name).replace(**PRESETS[name], **changes)
 
 
+@functools.cache
+def _rows() -> tuple[ParameterInfo, ...]:
+    return tuple(_info_from_field(f, _group_of(cls)) for cls in (GearPair, ModelSettings, SampleParameters)
+                 for f in dataclasses.fields(cls))
+
+
+@functools.cache
+def _rows_by_name() -> dict[str, ParameterInfo]:
+    return {row.name: row for row in _rows()}
+
+
 def parameter_table() -> list[ParameterInfo]:
     """Every model parameter with its symbol, unit, default, range and source."""
-    rows: list[ParameterInfo] = []
-    for cls in (GearPair, ModelSettings, SampleParameters):
-        rows += [_info_from_field(f, _group_of(cls)) for f in dataclasses.fields(cls)]
-    return rows
+    return list(_rows())  # built once (the rows are frozen): every batch of the chain looks its inputs up
 
 
 def parameter_info(name: str) -> ParameterInfo:
     """The table row of one parameter; ValueError for an unknown name."""
-    for row in parameter_table():
-        if row.name == name:
-            return row
-    raise ValueError(f"unknown model parameter {name!r}; see `gearuq params` for the list")
+    row = _rows_by_name().get(name)
+    if row is None:
+        raise ValueError(f"unknown model parameter {name!r}; see `gearuq params` for the list")
+    return row
 
 
 def check_sample_values(name: str, values: Any) -> np.ndarray:
