@@ -705,7 +705,9 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     for l in range(nl):
                         r = (_Z + m) * LANES + l
                         W[r] = W[(_T + m) * LANES + l] if W[_LEAVES * LANES + l] == 0.0 else W[r]
-                for l in range(LANES):
+                # the lanes of real samples: those that pad the last block (copies of its last sample, discarded)
+                # are not refined, which would repeat the scalar work of that sample up to 7 times
+                for l in range(min(LANES, n - b * LANES)):
                     if W[_LEAVES * LANES + l] != 0.0:
                         # this lane leaves its piece in the sub-step: redo the sub-step piece by piece (scalar code)
                         i = min(b * LANES + l, n - 1)
