@@ -700,9 +700,25 @@ def run_chunks(model: Model, tasks: Iterable[Task], *, scheduler: str, workers: 
         yield from session.run(model, tasks, timings)
 
 
+def _worker_preloads() -> tuple[list[str], list[Any]]:
+    """The Dask worker preloads of the configuration (``distributed.worker.preload`` and its argv), then
+    :mod:`.closing_worker`'s, which stops a closing worker's process writing to the run's stderr."""
+    import dask
+
+    from .closing_worker import PRELOAD
+
+    preload = dask.config.get("distributed.worker.preload", None) or []
+    preload = [preload] if isinstance(preload, str) else list(preload)
+    argv = list(dask.config.get("distributed.worker.preload-argv", None) or [])
+    if argv and not isinstance(argv[0], str):  # one argument list per preload: none for this one
+        argv.append([])
+    return preload + [PRELOAD], argv
+
+
 def _start_local(local_cluster: Any, n_workers: int, attempts: int = 3) -> Any:
     """A LocalCluster of ``n_workers`` single-threaded worker processes; started again when a worker dies while it
     starts (its nanny then fails); :class:`SchedulerError` after ``attempts`` failures."""
+    preload, preload_argv = _worker_preloads()
     for attempt in range(1, attempts + 1):
         try:
             return local_cluster(n_workers=n_workers, threads_per_worker=1, processes=True,
@@ -710,8 +726,10 @@ def _start_local(local_cluster: Any, n_workers: int, attempts: int = 3) -> Any:
                                  # CRITICAL: Dask's ERROR records (a heartbeat that meets a closed scheduler at the
                                  # end, a worker killed under it) come with tracebacks; what they mean for the run
                                  # (a result computed again, or a sample recorded as failed with the reason) the
-                                 # run handles and records itself
-                                 silence_logs=logging.CRITICAL, memory_limit=0, death_timeout=15)
+                                 # run handles and records itself. It lasts while a worker lives: from its close on,
+                                 # the preload keeps the worker's process off the run's stderr (closing_worker)
+                                 silence_logs=logging.CRITICAL, memory_limit=0, death_timeout=15,
+                                 preload=preload, preload_argv=preload_argv)
         except (RuntimeError, OSError, TimeoutError) as err:
             if attempt == attempts:
                 raise SchedulerError(f"could not start the local Dask cluster of {n_workers} workers "

@@ -167,6 +167,80 @@ def test_local_workers_killed_at_random_moments_never_hang_a_run(tmp_path):
     assert fig.lost == 0
 
 
+@pytest.mark.slow
+def test_a_local_worker_closed_while_it_starts_prints_nothing_on_the_run_stderr(tmp_path):
+    """Dask's shutdown race, injected at its point (tests/study/worker_race.py): a local worker closed while it starts
+    is revived by its registration and dies on its second close with ``RuntimeError: ConnectionPool is closed``, which
+    its process printed to the run's stderr, with multiprocessing's traceback (seen once in CI with random kills).
+    The fault lands (its marks), the run's stderr holds no traceback, and every sample is ok."""
+    study = study_file(tmp_path, "local")
+    mark = tmp_path / "race"
+    env = {**ENV, "GEARUQ_TEST_DELAY": "0.05", "GEARUQ_TEST_RACE_MARK": str(mark),
+           "DASK_DISTRIBUTED__WORKER__PRELOAD": '["tests.study.worker_race"]'}
+    r = subprocess.run([sys.executable, "-m", "gearuq", "run", str(study), "--out", str(tmp_path / "res"), "--quiet"],
+                       env=env, cwd=ROOT, capture_output=True, text=True, timeout=_timing.bound(120))
+    stages = [line.split()[0] for line in mark.read_text().splitlines()] if mark.exists() else []
+    assert stages == ["closed-while-starting", "running-again"], (stages, r.stderr)  # the race reached
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr and "ConnectionPool is closed" not in r.stderr, r.stderr
+    assert check_samples(tmp_path / "res" / "k.zarr") == (64, 0)
+
+
+CLOSING_SCRIPT = """
+import multiprocessing, sys
+from types import SimpleNamespace
+from gearuq.study.closing_worker import dask_teardown
+
+def worker_process(nanny):
+    print("before its close", file=sys.stderr, flush=True)
+    dask_teardown(SimpleNamespace(nanny=nanny))
+    print("after its close", nanny, file=sys.stderr, flush=True)
+    raise RuntimeError("shutdown race")
+
+if __name__ == "__main__":
+    for nanny in ("tcp://127.0.0.1:1", None):
+        p = multiprocessing.get_context("spawn").Process(target=worker_process, args=(nanny,))
+        p.start()
+        p.join()
+        print("exit code", p.exitcode, file=sys.stderr, flush=True)
+    dask_teardown(SimpleNamespace(nanny="tcp://127.0.0.1:1"))  # in the run process itself: nothing silenced
+    print("the run process still writes", file=sys.stderr, flush=True)
+"""
+
+
+@pytest.mark.slow
+def test_a_closing_worker_process_stops_writing_to_stderr_and_the_run_process_never_does(tmp_path):
+    """closing_worker.dask_teardown silences the stderr of a nanny's worker process from its close on (its later
+    lines and multiprocessing's traceback are gone, what it wrote before stays); a process without a nanny, and the
+    run process itself, keep their stderr."""
+    script = tmp_path / "closing.py"
+    script.write_text(CLOSING_SCRIPT)
+    r = subprocess.run([sys.executable, str(script)], env=ENV, cwd=tmp_path, capture_output=True, text=True,
+                       timeout=_timing.bound(30))
+    lines = [line for line in r.stderr.splitlines() if not line.startswith(" ")]
+    assert lines[:2] == ["before its close", "exit code 1"], r.stderr  # silenced after its close, traceback too
+    assert lines[2:4] == ["before its close", "after its close None"], r.stderr  # no nanny: not a local worker
+    assert "Process SpawnProcess-2:" in lines and "RuntimeError: shutdown race" in lines, r.stderr
+    assert lines[-2:] == ["exit code 1", "the run process still writes"], r.stderr
+    assert r.stderr.count("Traceback") == 1, r.stderr
+
+
+def test_the_closing_worker_preload_comes_after_the_ones_the_dask_configuration_names():
+    """The local cluster's workers keep the preloads of the user's Dask configuration (with their arguments);
+    closing_worker's is added last, with no arguments of its own."""
+    import dask
+
+    from gearuq.study.closing_worker import PRELOAD
+    from gearuq.study.schedulers import _worker_preloads
+
+    assert _worker_preloads() == ([PRELOAD], [])
+    with dask.config.set({"distributed.worker.preload": "mine", "distributed.worker.preload-argv": ["--x", "1"]}):
+        assert _worker_preloads() == (["mine", PRELOAD], ["--x", "1"])  # one argument list for every preload
+    with dask.config.set({"distributed.worker.preload": ["a", "b"],
+                          "distributed.worker.preload-argv": [["--x"], []]}):
+        assert _worker_preloads() == (["a", "b", PRELOAD], [["--x"], [], []])
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
