@@ -10,9 +10,10 @@ rounding differences) and 2 in back-flank contact (Ra 3.2 at N = 1.5e8 with a 20
 roughest, most loaded and most worn corner of the main study with the default 0.1 mm).
 
 That corner sample is chaotic: its record depends on the rounding of its inputs (a change of 8e-16 in the
-mesh stiffness moves its RMS by 3 % and its back-flank fraction from 0.035 to 0.045). It still pins the
-kernel to the numpy path, which do the same arithmetic, but any change to the rounding of the stiffness,
-wear or tables regenerates this file.
+mesh stiffness moves its RMS by 3 % and its back-flank fraction from 0.035 to 0.045; 1-3 ulp of its torque
+move them by up to 5 % and 21 %). Its stored values are those of this machine's rounding: the case lists it
+under ``chaotic``, and the test compares the kernel on it with the numpy path run beside it (they do the
+same arithmetic), not with the stored values.
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ def cases() -> list[dict]:
          "inputs": smooth},
         {"name": "contact_loss_separating", "preset": "paper", "changes": {"contact_loss": True},
          "inputs": separating},
-        {"name": "back_flank_contact", "preset": "paper", "changes": {"contact_loss": True}, "inputs": back_flank},
+        {"name": "back_flank_contact", "preset": "paper", "changes": {"contact_loss": True}, "inputs": back_flank,
+         "chaotic": [1]},
     ]
 
 
@@ -64,6 +66,7 @@ def main() -> None:
             assert np.all(r["back_flank_contact_fraction"] > 0.0), "a reference sample has no back-flank contact"
         out.append({
             "name": case["name"], "preset": case["preset"], "changes": case["changes"],
+            "chaotic": case.get("chaotic", []),
             "inputs": {k: np.asarray(v).tolist() for k, v in case["inputs"].items()},
             "outputs": {k: np.asarray(v).tolist() for k, v in r.outputs.items()},
         })
