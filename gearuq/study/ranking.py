@@ -170,11 +170,11 @@ def _notes(ds: Any, o: int, factors: list[str], r: OutputRanking) -> tuple[list[
         return ["no indices (see the notes of the analysis)"], False
     notes.append(f"sum of S1 = {fmt(float(np.nansum(ds['S1'].values[o])))} (1 - sum: the share of the variance due "
                  "to interactions)")
-    if r.method:
+    if r.method and "second_opinion_agreement" in ds:  # gearuq.analyse without detail has the index, not this
         code = Agreement(int(ds["second_opinion_agreement"].values[o]))
         name = METHOD_NAMES[r.method]
         text = f"second opinion: {name} {AGREEMENT_TEXT[code]}"
-        if r.method == "pawn":
+        if r.method == "pawn" and "second_opinion_threshold" in ds:
             text += (f"; {name} values below {fmt(float(ds['second_opinion_threshold'].values[o]))} cannot be told "
                      "from zero")
         notes.append(text)

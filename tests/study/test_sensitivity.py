@@ -157,6 +157,11 @@ def test_analyse_recomputes_under_new_settings_without_evaluating(write_study, t
     assert ix["ST"].attrs["confidence_level"] == 0.9 and ix["second_opinion"].attrs["method"] == "cvm"
     np.testing.assert_array_equal(ix["ST"].values, ds["ST"].values)  # the estimates do not depend on the level
     assert not np.array_equal(ix["ST_low"].values, ds["ST_low"].values)
+    from gearuq.study.ranking import ranking
+
+    ranked = ranking(ix)  # the table of an in-memory analysis, which has the second opinion but not its agreement
+    assert [r.output for r in ranked] == [str(o) for o in ix["output"].values]
+    assert all(r.method == "cvm" and r.rows for r in ranked)
     with pytest.raises(StudyError, match=r"\[analysis.confidence_level\]"):
         gearuq.analyse(ds, confidence_level=1.2)
     # from the command line: stored, with the settings recorded; nothing evaluated
