@@ -706,7 +706,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                         r = (_Z + m) * LANES + l
                         W[r] = W[(_T + m) * LANES + l] if W[_LEAVES * LANES + l] == 0.0 else W[r]
                 # the lanes of real samples: those that pad the last block (copies of its last sample, discarded)
-                # are not refined, which would repeat the scalar work of that sample up to 7 times
+                # are not refined, which would repeat the scalar work of that sample up to LANES - 1 times
                 for l in range(min(LANES, n - b * LANES)):
                     if W[_LEAVES * LANES + l] != 0.0:
                         # this lane leaves its piece in the sub-step: redo the sub-step piece by piece (scalar code)

@@ -701,8 +701,10 @@ def run_chunks(model: Model, tasks: Iterable[Task], *, scheduler: str, workers: 
 
 
 def _worker_preloads() -> tuple[list[str], list[Any]]:
-    """The Dask worker preloads of the configuration (``distributed.worker.preload`` and its argv), then
-    :mod:`.closing_worker`'s, which stops a closing worker's process writing to the run's stderr."""
+    """:mod:`.closing_worker`'s preload, which stops a closing worker's process writing to the run's stderr, then the
+    Dask worker preloads of the configuration (``distributed.worker.preload`` and its argv). First, because Dask tears
+    the preloads down in reverse order: the user's teardowns run before the stderr is silenced, and what they print
+    is kept."""
     import dask
 
     from .closing_worker import PRELOAD
@@ -711,8 +713,8 @@ def _worker_preloads() -> tuple[list[str], list[Any]]:
     preload = [preload] if isinstance(preload, str) else list(preload)
     argv = list(dask.config.get("distributed.worker.preload-argv", None) or [])
     if argv and not isinstance(argv[0], str):  # one argument list per preload: none for this one
-        argv.append([])
-    return preload + [PRELOAD], argv
+        argv.insert(0, [])
+    return [PRELOAD] + preload, argv
 
 
 def _start_local(local_cluster: Any, n_workers: int, attempts: int = 3) -> Any:

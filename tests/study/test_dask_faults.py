@@ -225,9 +225,10 @@ def test_a_closing_worker_process_stops_writing_to_stderr_and_the_run_process_ne
     assert r.stderr.count("Traceback") == 1, r.stderr
 
 
-def test_the_closing_worker_preload_comes_after_the_ones_the_dask_configuration_names():
+def test_the_closing_worker_preload_comes_before_the_ones_the_dask_configuration_names():
     """The local cluster's workers keep the preloads of the user's Dask configuration (with their arguments);
-    closing_worker's is added last, with no arguments of its own."""
+    closing_worker's is added first, with no arguments of its own, so that it is torn down last (Dask tears the
+    preloads down in reverse order) and the user's teardowns can still print."""
     import dask
 
     from gearuq.study.closing_worker import PRELOAD
@@ -235,10 +236,10 @@ def test_the_closing_worker_preload_comes_after_the_ones_the_dask_configuration_
 
     assert _worker_preloads() == ([PRELOAD], [])
     with dask.config.set({"distributed.worker.preload": "mine", "distributed.worker.preload-argv": ["--x", "1"]}):
-        assert _worker_preloads() == (["mine", PRELOAD], ["--x", "1"])  # one argument list for every preload
+        assert _worker_preloads() == ([PRELOAD, "mine"], ["--x", "1"])  # one argument list for every preload
     with dask.config.set({"distributed.worker.preload": ["a", "b"],
                           "distributed.worker.preload-argv": [["--x"], []]}):
-        assert _worker_preloads() == (["a", "b", PRELOAD], [["--x"], [], []])
+        assert _worker_preloads() == ([PRELOAD, "a", "b"], [[], ["--x"], []])
 
 
 def _free_port() -> int:
