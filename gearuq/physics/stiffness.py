@@ -444,6 +444,7 @@ def _solve_rough(geometry: MeshGeometry, grid: PhaseGrid, consts: FractalContact
     # one pair carrying F: the same load at every such node, so one solve per sample
     u_sample = _solve_single(consts, below, F_tot, np.log(consts.area_elastic) + 20.0, rtol=rtol)
     st = _rough_state(consts, below, u_sample)
+    _require_stiffness(consts, st.K)
     if single.any():
         sm, nd = smp[single], node[single]
         pair_force[sm, nd, 0] = F_tot[sm]
@@ -475,6 +476,17 @@ def _solve_rough(geometry: MeshGeometry, grid: PhaseGrid, consts: FractalContact
     return pair_force, contact_k, spot
 
 
+def _require_stiffness(c: FractalContactConstants, K: Array) -> None:
+    """RuntimeError, saying why, where the rough contact has no stiffness: every spot fully plastic."""
+    plastic = K == 0.0
+    if plastic.any():
+        e = np.flatnonzero(plastic)[0]
+        raise RuntimeError(
+            f"the rough contact has zero stiffness at D = {c.D[e]:.4g}: its critical elastic spot area a_ec = "
+            f"{c.area_elastic[e]:.3g} m^2 is far above the largest spot, so every spot is fully plastic and the load "
+            "sharing has no solution (D this close to 1 is outside what the fractal contact model describes)")
+
+
 def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Array,
                  kappa: Array, coup: Array, cs1: Array, cs2: Array,
                  rho1: Array, rho2: Array, u1: Array, u2: Array, mode: str,
@@ -492,6 +504,8 @@ def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Arra
         ca, ba = _active_constants(c, below, active, u1.size)
         a1, a2 = u1[active], u2[active]
         s1, s2 = _rough_state(ca, ba, a1), _rough_state(ca, ba, a2)
+        _require_stiffness(ca, s1.K)
+        _require_stiffness(ca, s2.K)
         Fa, kap, b = F[active], kappa[active], coup[active]
         lam1 = curvature_coefficient(s1.F, rho1[active, 0], rho2[active, 0], contact_modulus=E_star)
         lam2 = curvature_coefficient(s2.F, rho1[active, 1], rho2[active, 1], contact_modulus=E_star)
@@ -504,6 +518,11 @@ def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Arra
         ref = 0.5 * (delta1 + delta2)
         r1 = (s1.F + s2.F - Fa) / Fa
         r2 = (delta1 - delta2) / ref
+        stuck = ~(np.isfinite(r1) & np.isfinite(r2))
+        if stuck.any():  # no Newton step can mend a residual that is not finite: say so at once
+            e = np.flatnonzero(stuck)[0]
+            raise RuntimeError(f"load-sharing Newton iteration cannot converge: its residual is not finite at "
+                               f"D = {ca.D[e]:.4g}")
         j11, j12 = s1.dF / Fa, s2.dF / Fa
         j21 = (c1 * s1.dF + dcomp1 * s1.F - b * s1.dF) / ref
         j22 = (b * s2.dF - c2 * s2.dF - dcomp2 * s2.F) / ref

@@ -128,6 +128,17 @@ def test_load_sharing_conserves_force_and_equalises_deflection():
                     rtol=1e-15)
 
 
+def test_a_fully_plastic_rough_contact_fails_at_once_and_says_why():
+    """D close to 1 puts the critical elastic spot area far above any spot (a_ec ~ 1e42 m^2 at D = 1.05): every spot
+    is fully plastic, the fractal contact stiffness is zero, and the load sharing has no solution. The error says
+    so instead of iterating on NaN; D = 1.1 at the same G and hardness still solves."""
+    grid = uniform_phase_grid(GEO, 41)
+    args = {"torque": np.array([50.0]), "G": np.array([7e-12]), "hardness": np.array([6e9])}
+    with pytest.raises(RuntimeError, match=r"zero stiffness at D = 1\.05:.*fully plastic"):
+        mesh_stiffness(GEO, grid, D=np.array([1.05]), **args)
+    assert np.all(np.isfinite(mesh_stiffness(GEO, grid, D=np.array([1.1]), **args).stiffness))
+
+
 def test_tvms_decreases_with_roughness_paper_preset():
     """Spec 9 check 5: 'replace' mode, kappa_c = 1e-3 (P Fig 12)."""
     mean = tvms(preset("paper"), {"Ra": RA}).mean()
