@@ -710,7 +710,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                 for l in range(min(LANES, n - b * LANES)):
                     if W[_LEAVES * LANES + l] != 0.0:
                         # this lane leaves its piece in the sub-step: redo the sub-step piece by piece (scalar code)
-                        i = min(b * LANES + l, n - 1)
+                        i = b * LANES + l
                         for m in range(N_STATE):
                             zbuf[m] = W[(_Z + m) * LANES + l]
                             ztrial[m] = W[(_T + m) * LANES + l]

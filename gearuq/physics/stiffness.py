@@ -483,8 +483,8 @@ def _require_stiffness(c: FractalContactConstants, K: Array) -> None:
         e = np.flatnonzero(plastic)[0]
         raise RuntimeError(
             f"the rough contact has zero stiffness at D = {c.D[e]:.4g}: its critical elastic spot area a_ec = "
-            f"{c.area_elastic[e]:.3g} m^2 is far above the largest spot, so every spot is fully plastic and the load "
-            "sharing has no solution (D this close to 1 is outside what the fractal contact model describes)")
+            f"{c.area_elastic[e]:.3g} m^2 is far above the largest spot, so every spot is fully plastic and the "
+            "contact compliance is infinite (D this close to 1 is outside what the fractal contact model describes)")
 
 
 def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Array,
