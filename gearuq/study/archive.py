@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import inspect
 import json
 import os
 import platform
@@ -39,7 +40,7 @@ import re
 import shutil
 import sys
 import warnings
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Hashable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import checkpoints
+from .chunkfiles import read_direct
 from .errors import ArchiveCorrupt, ArchiveError
 from .models import Model
 from .sampling import Design, bootstrap_seed, design_seed
@@ -426,7 +428,18 @@ class Archive:
             # folders): not part of the dataset, and the next writer removes it
             warnings.filterwarnings("ignore", message=r"Object at (.*\.partial|\.gearuq-staging|\.gearuq-trash) is "
                                                       r"not recognized")
-            ds = xr.open_zarr(store, consolidated=False, zarr_format=3)
+            # xarray reads the index coordinates through zarr, chunk by chunk (2 s for 4096 chunks of `sample`):
+            # where it can open without them (xarray >= 2025.7), the numeric ones come from their chunk files
+            lazy: dict[str, Any] = ({"create_default_indexes": False}
+                                    if "create_default_indexes" in inspect.signature(xr.open_zarr).parameters else {})
+            ds = xr.open_zarr(store, consolidated=False, zarr_format=3, **lazy)
+        index: dict[Hashable, Any] = {}
+        for dim in ds.dims:
+            if dim in ds.coords and ds[dim].dims == (dim,) and dim not in ds.xindexes:
+                var = ds[dim].variable
+                values = read_direct(self._array(str(dim)))
+                index[dim] = var.load() if values is None else xr.Variable(dim, values, var.attrs, var.encoding)
+        ds = ds.assign_coords(index)
         out = xr.Dataset({k: ds[k].variable for k in layout_order(ds.data_vars, ds.attrs)},
                          coords={k: ds.coords[k].variable for k in _coord_order(ds.coords)}, attrs=ds.attrs)
         out.encoding = dict(ds.encoding)
@@ -435,7 +448,8 @@ class Archive:
     def read(self, name: str, sl: slice | None = None) -> NDArray[Any]:
         """The values of variable ``name`` (of samples or chunks ``sl``); text as Python strings."""
         arr = self._array(name)
-        values = np.asarray(arr[sl] if sl is not None else arr[...])
+        whole = read_direct(arr) if sl is None else None  # the numeric variables, straight from their chunk files
+        values = np.asarray(whole if whole is not None else (arr[sl] if sl is not None else arr[...]))
         if values.dtype.kind in "OST":
             return _decode_text(values)
         return values

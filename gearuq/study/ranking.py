@@ -120,8 +120,9 @@ def ranking(ds: Any) -> list[OutputRanking]:
     if "ST" not in ds or "factor" not in ds.dims:
         return []
     # the indices are small: read them all in one compute (each ``.values`` of a lazy archive variable is a dask
-    # compute of its own, several hundred of them here)
-    ds = ds.assign(dict(ds[[k for k, v in ds.data_vars.items() if "sample" not in v.dims]].compute().data_vars))
+    # compute of its own, several hundred of them here); the per-sample and per-chunk records are not needed
+    small = [k for k, v in ds.data_vars.items() if "sample" not in v.dims and "chunk" not in v.dims]
+    ds = ds.assign(dict(ds[small].compute().data_vars))
     members = factor_inputs(ds) if "input" in ds.coords or ds.attrs.get("groups") else {}
     factors = [str(f) for f in ds["factor"].values]
     attrs = ds["ST"].attrs

@@ -26,7 +26,7 @@ def summary_lines(path: Path) -> list[str]:
     arch = Archive.open(path)
     ds = arch.dataset()
     a = ds.attrs
-    status = ds["status"].values
+    status = arch.read("status")  # not through dask: one task per chunk file
     counts = status_counts(status)
     design = a.get("design", "?")
     n_text = f", N = {a.get('samples')}" if design in ("sobol", "lhs", "mc", "morris") else ""
@@ -46,7 +46,8 @@ def summary_lines(path: Path) -> list[str]:
         lines.append("note: the analysis was cut off while it was written; `run --resume` writes it again")
     bad = np.nonzero((status == Status.FAILED) | (status == Status.INVALID))[0]
     if bad.size:
-        first = display_key(str(ds["error"].values[bad[0]]))  # whole (model error text may hold control characters)
+        # whole (model error text may hold control characters)
+        first = display_key(str(arch.read("error", slice(bad[0], bad[0] + 1))[0]))
         more = f" (and {bad.size - 1} more: `python -m gearuq report` lists them)" if bad.size > 1 else ""
         lines.append(f"not ok: {bad.size} sample(s), e.g. #{bad[0]}: {first}{more}")
     analysis = a.get("analysis", "")

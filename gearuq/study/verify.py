@@ -43,6 +43,7 @@ from .archive import (
     final_samples,
     study_attributes,
 )
+from .chunkfiles import read_direct
 from .errors import ArchiveCorrupt, ArchiveError, StudyError
 from .status import FLAG_MEANINGS, FLAG_VALUES, Status, status_counts
 
@@ -223,6 +224,16 @@ class _Checker:
         n, size = self.n(), self.chunk_size()
         for name, arr in self.arrays.items():
             if self.dims(name)[:1] == ("sample",) and arr.shape[0] >= n:
+                unreadable: dict[int, str] = {}
+                whole = read_direct(arr, errors=unreadable)
+                if whole is not None:  # the numeric variables: straight from their chunk files
+                    for c, why in sorted(unreadable.items()):
+                        if c * size < n:
+                            self.bad(name, f"chunk {c} {_samples(slice(c * size, min((c + 1) * size, n)))}",
+                                     f"unreadable: {why.splitlines()[0]}")
+                    if not any(c * size < n for c in unreadable):
+                        self.values[name] = whole[:n]
+                    continue
                 parts, broken = [], False
                 for c in range(-(-n // size)):
                     sl = slice(c * size, min((c + 1) * size, n))
