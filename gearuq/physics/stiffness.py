@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +66,7 @@ __all__ = [
 ]
 
 CONTACT_MODES = ("replace", "series", "hertz")
+BACKENDS = ("auto", "numba", "numpy")
 COUPLING_MODES = ("off", "surrogate")
 
 # Sainsot, Velex & Duverger (2004), Table 2:
@@ -344,6 +345,7 @@ def mesh_stiffness(
     gamma: float = 1.5,
     structural: StructuralCompliance | None = None,
     rtol: float = 1e-13,
+    backend: str = "auto",
 ) -> MeshStiffness:
     """TVMS of the pair over ``grid`` for a batch of samples (spec 4.3; [P Eqs 7, 31, 32]).
 
@@ -364,9 +366,14 @@ def mesh_stiffness(
     coupling : {'off', 'surrogate'}
     structural : StructuralCompliance, optional
         Precomputed structural compliance at ``grid.positions`` (reused across batches).
+    backend : {'auto', 'numba', 'numpy'}
+        The rough modes' load sharing by the compiled kernel (:mod:`._stiffness_kernel`; 'auto' when numba is
+        importable) or by the plain numpy path vectorised over samples and nodes (the reference); the two agree
+        to rounding (1e-13 relative) and fail alike.
     """
     require_choice("contact_mode", contact_mode, CONTACT_MODES)
     require_choice("coupling", coupling, COUPLING_MODES)
+    require_choice("backend", backend, BACKENDS)
     T = np.atleast_1d(require_positive("torque", torque))
     n_samples = T.size
     F_tot = T / geometry.pinion.base_radius
@@ -407,8 +414,9 @@ def mesh_stiffness(
         consts = _take_constants(consts, np.zeros(n_samples, dtype=np.intp)) if consts.D.size == 1 else consts
         kappa = np.broadcast_to(require_positive("kappa_c", kappa_c), (n_samples,))
         below = _below_elastic(consts)
-        pair_force, contact_k, spot = _solve_rough(geometry, grid, consts, below, F_tot, kappa, coup, c_s,
-                                                   rho1, rho2, contact_mode, k_h, rtol)
+        solve = _rough_solver(backend)
+        pair_force, contact_k, spot = solve(geometry, grid, consts, below, F_tot, kappa, coup, c_s,
+                                            rho1, rho2, contact_mode, k_h, rtol)
     comp_pair = c_s[None] + 1.0 / contact_k
     pair_k = 1.0 / comp_pair
     pair_k[..., 1] = np.where(double[None], pair_k[..., 1], np.nan)
@@ -421,6 +429,61 @@ def mesh_stiffness(
     else:
         area = real_contact_area(consts.expand(3), spot)
     return MeshStiffness(grid, k_mesh, pair_k, contact_k, pair_force, F_tot, spot, area)
+
+
+_RoughSolver = Callable[[MeshGeometry, PhaseGrid, FractalContactConstants, tuple[Array, Array], Array, Array, Array,
+                         Array, Array, Array, str, float, float], tuple[Array, Array, Array]]
+
+
+def _rough_solver(backend: str) -> _RoughSolver:
+    """The load sharing of the rough modes for ``backend``: the compiled kernel's, or the numpy path's."""
+    if backend != "numpy":
+        try:
+            from . import _stiffness_kernel  # noqa: F401 - numba imported here, on first use
+        except ImportError:
+            if backend == "numba":
+                raise
+        else:
+            return _solve_rough_compiled
+    return _solve_rough
+
+
+def _solve_rough_compiled(geometry: MeshGeometry, grid: PhaseGrid, consts: FractalContactConstants,
+                          below: tuple[Array, Array], F_tot: Array, kappa: Array, coup: Array,
+                          c_s: Array, rho1: Array, rho2: Array, mode: str, k_h: float,
+                          rtol: float) -> tuple[Array, Array, Array]:
+    """:func:`_solve_rough` by the compiled kernel: the same results to rounding, the same errors."""
+    from . import _stiffness_kernel as kern
+
+    n_samples, n_phase = F_tot.size, len(grid)
+    D = consts.D
+    la_ec = np.log(consts.area_elastic)
+    # the per-sample constants, computed as the numpy path computes them (contact._rough_state)
+    cs = np.stack([D, la_ec, np.log(consts.area_ep1), np.log(consts.area_plastic), consts.hardness,
+                   consts.load_coefficient, consts.density_coefficient, below[0], below[1],
+                   consts.load_coefficient * np.exp((3.0 - 2.0 * D) / 2.0 * la_ec),
+                   (2.0 * consts.contact_modulus / math.pi) * np.exp((1.0 - D) / 2.0 * la_ec)]).astype(float)
+    pair_force = np.zeros((n_samples, n_phase, 2))
+    contact_k = np.full((n_samples, n_phase, 2), np.nan)
+    log_spot = np.full((n_samples, n_phase, 2), np.nan)
+
+    def c64(a: ArrayLike) -> Array:
+        return np.ascontiguousarray(a, dtype=np.float64)
+
+    status, e = kern.solve_rough_kernel(
+        cs, c64(np.log(F_tot)), c64(np.log(consts.area_elastic) + 20.0), c64(F_tot), c64(kappa),
+        c64(np.broadcast_to(coup, (n_samples, n_phase))), c64(c_s), c64(rho1), c64(rho2),
+        np.ascontiguousarray(grid.pairs == 2), float(geometry.contact_modulus), float(k_h), mode == "series",
+        float(rtol), pair_force, contact_k, log_spot)
+    if status == kern.SINGLE_NOT_CONVERGED:
+        raise RuntimeError("largest-spot solve did not converge")
+    if status == kern.ZERO_STIFFNESS:
+        raise _zero_stiffness(consts, e)
+    if status == kern.NOT_FINITE:
+        raise _not_finite(consts, e)
+    if status == kern.PAIR_NOT_CONVERGED:
+        raise RuntimeError("load-sharing Newton iteration did not converge")
+    return pair_force, contact_k, np.exp(log_spot)
 
 
 def _solve_rough(geometry: MeshGeometry, grid: PhaseGrid, consts: FractalContactConstants,
@@ -481,10 +544,19 @@ def _require_stiffness(c: FractalContactConstants, K: Array) -> None:
     plastic = K == 0.0
     if plastic.any():
         e = np.flatnonzero(plastic)[0]
-        raise RuntimeError(
-            f"the rough contact has zero stiffness at D = {c.D[e]:.4g}: its critical elastic spot area a_ec = "
-            f"{c.area_elastic[e]:.3g} m^2 is far above the largest spot, so every spot is fully plastic and the "
-            "contact compliance is infinite (D this close to 1 is outside what the fractal contact model describes)")
+        raise _zero_stiffness(c, e)
+
+
+def _zero_stiffness(c: FractalContactConstants, e: int) -> RuntimeError:
+    return RuntimeError(
+        f"the rough contact has zero stiffness at D = {c.D[e]:.4g}: its critical elastic spot area a_ec = "
+        f"{c.area_elastic[e]:.3g} m^2 is far above the largest spot, so every spot is fully plastic and the "
+        "contact compliance is infinite (D this close to 1 is outside what the fractal contact model describes)")
+
+
+def _not_finite(c: FractalContactConstants, e: int) -> RuntimeError:
+    return RuntimeError(f"load-sharing Newton iteration cannot converge: its residual is not finite at "
+                        f"D = {c.D[e]:.4g}")
 
 
 def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Array,
@@ -520,9 +592,7 @@ def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Arra
         r2 = (delta1 - delta2) / ref
         stuck = ~(np.isfinite(r1) & np.isfinite(r2))
         if stuck.any():  # no Newton step can mend a residual that is not finite: say so at once
-            e = np.flatnonzero(stuck)[0]
-            raise RuntimeError(f"load-sharing Newton iteration cannot converge: its residual is not finite at "
-                               f"D = {ca.D[e]:.4g}")
+            raise _not_finite(ca, int(np.flatnonzero(stuck)[0]))
         j11, j12 = s1.dF / Fa, s2.dF / Fa
         j21 = (c1 * s1.dF + dcomp1 * s1.F - b * s1.dF) / ref
         j22 = (b * s2.dF - c2 * s2.dF - dcomp2 * s2.F) / ref
@@ -539,7 +609,7 @@ def _newton_pair(c: FractalContactConstants, below: tuple[Array, Array], F: Arra
 
 
 def tvms(config: ModelConfig, inputs: Mapping[str, ArrayLike] | None = None, *,
-         n_phase: int = 241) -> MeshStiffness:
+         n_phase: int = 241, backend: str = "auto") -> MeshStiffness:
     """TVMS of a model configuration for a batch of inputs (convenience wrapper of :func:`mesh_stiffness`).
 
     Parameters
@@ -551,6 +621,8 @@ def tvms(config: ModelConfig, inputs: Mapping[str, ArrayLike] | None = None, *,
         ``coupling_factor``); missing ones take the configuration's defaults.
     n_phase : int
         Nodes over one mesh period (both sides of each zone edge are included).
+    backend : {'auto', 'numba', 'numpy'}
+        Of the rough modes' load sharing (:func:`mesh_stiffness`).
 
     Returns
     -------
@@ -566,5 +638,5 @@ def tvms(config: ModelConfig, inputs: Mapping[str, ArrayLike] | None = None, *,
     return mesh_stiffness(
         geometry, grid, torque=values["torque"], D=values["D"], G=values["G"], hardness=values["hardness"],
         kappa_c=values["kappa_c"], coupling_factor=values["coupling_factor"], contact_mode=s.contact_mode,
-        coupling=s.coupling, gamma=s.wm_gamma,
+        coupling=s.coupling, gamma=s.wm_gamma, backend=backend,
     )

@@ -214,3 +214,56 @@ def test_invalid_tvms_inputs():
         tvms(preset("paper"), {"module": [2e-3]})
     with pytest.raises(ValueError, match="contact_mode must be one of"):
         mesh_stiffness(GEO, uniform_phase_grid(GEO, 21), torque=[50.0], contact_mode="rough")
+
+
+# --- the compiled load sharing (gearuq.physics._stiffness_kernel) against the numpy path, its reference ---------
+
+def _wide_inputs(n: int, seed: int) -> dict[str, np.ndarray]:
+    """Samples over a wide range (D 1.2-1.95, G 1e-13-1e-9 m, T 1-1000 N m, H 1-10 GPa, kappa_c 1e-5-0.1; below
+    D = 1.2 some samples are fully plastic, which the next test covers)."""
+    rng = np.random.default_rng(seed)
+    return {"D": rng.uniform(1.2, 1.95, n), "G": np.exp(rng.uniform(np.log(1e-13), np.log(1e-9), n)),
+            "torque": np.exp(rng.uniform(0.0, np.log(1000.0), n)), "hardness": rng.uniform(1e9, 10e9, n),
+            "kappa_c": np.exp(rng.uniform(np.log(1e-5), np.log(0.1), n)), "coupling_factor": rng.uniform(0.0, 0.3, n)}
+
+
+@pytest.mark.parametrize("n", [1, 17, 37])
+@pytest.mark.parametrize("mode", ["replace", "series"])
+@pytest.mark.parametrize("coupling", ["off", "surrogate"])
+def test_compiled_load_sharing_matches_the_numpy_path(n, mode, coupling):
+    """Every result of the two backends within 1e-13 relative (both solve to rtol 1e-13 with the same arithmetic;
+    only the transcendental functions' last bits differ, libm against numpy's), NaN at the same places."""
+    inputs = _wide_inputs(n, seed=n)
+    grid = uniform_phase_grid(GEO, 61)
+    a, b = (mesh_stiffness(GEO, grid, contact_mode=mode, coupling=coupling, backend=backend, **inputs)
+            for backend in ("numba", "numpy"))
+    assert (b.grid.pairs == 2).any() and (b.grid.pairs == 1).any()
+    for name in ("stiffness", "pair_stiffness", "contact_stiffness", "pair_force", "largest_spot", "real_area"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.array_equal(np.isnan(x), np.isnan(y)), name
+        assert np.all(np.isfinite(y[..., 0])), name
+        assert_allclose(x, y, rtol=1e-13, atol=0.0, err_msg=name)
+    assert_allclose(a.pair_force.sum(axis=-1), np.broadcast_to(a.total_force[:, None], (n, len(grid))), rtol=1e-15)
+
+
+def test_compiled_load_sharing_fails_as_the_numpy_path_does():
+    """The same errors with the same texts: the first zero-stiffness sample of a batch (D close to 1) is named by
+    both; with rtol < 0 no iteration can converge (only an exactly zero residual of the largest-spot solve stops
+    it, which depends on rounding): both fail saying which solve did not converge."""
+    grid = uniform_phase_grid(GEO, 41)
+    args = {"torque": np.full(4, 50.0), "G": np.full(4, 7e-12), "hardness": np.full(4, 6e9)}
+    D = np.array([1.5, 1.07, 1.05, 1.4])
+    messages: dict[str, list[str]] = {"numba": [], "numpy": []}
+    for backend, seen in messages.items():
+        with pytest.raises(RuntimeError, match=r"zero stiffness at D = 1\.07:.*fully plastic") as err:
+            mesh_stiffness(GEO, grid, D=D, backend=backend, **args)
+        seen.append(str(err.value))
+        for batch in ([0, 3], [0], [3]):
+            with pytest.raises(RuntimeError, match="(largest-spot solve|load-sharing Newton iteration) did not "
+                                                   "converge$") as err:
+                mesh_stiffness(GEO, grid, D=D[batch], rtol=-1.0, backend=backend,
+                               **{k: v[batch] for k, v in args.items()})
+            seen.append(str(err.value))
+    assert messages["numba"] == messages["numpy"]
+    with pytest.raises(ValueError, match="backend"):
+        mesh_stiffness(GEO, grid, D=D[:1], backend="fortran", **{k: v[:1] for k, v in args.items()})
