@@ -71,6 +71,7 @@ def evaluate_chain(
     outputs: Iterable[str] | None = None,
     series: Iterable[str] = (),
     backend: str = "auto",
+    stiffness_backend: str | None = None,
     timings: dict[str, float] | None = None,
 ) -> ChainResult:
     """Evaluate the coupled roughness-wear-dynamics chain for a batch of samples.
@@ -91,6 +92,9 @@ def evaluate_chain(
         ``'wear'`` (profiles along the path), ``'modes'`` (VMD modes), ``'tvms'``.
     backend : {'auto', 'numba', 'numpy'}
         Compiled kernels (default when numba is available) or the plain numpy path.
+    stiffness_backend : {'auto', 'numba', 'numpy'}, optional
+        The contact solve's own choice (default: ``backend``), so that the dynamics paths can be compared on
+        one stiffness: the compiled and numpy contact solves agree to rounding, not to the bit.
     timings : dict, optional
         If given, receives the wall time [s] of each stage: ``stiffness``, ``wear``,
         ``dynamics``, ``vmd`` and ``features``.
@@ -115,14 +119,13 @@ def evaluate_chain(
     grid = integration_grid(geometry, s.steps_per_mesh)
     clock = _Clock(timings)
 
-    # 1-3. rough surface, fractal contact and TVMS with load sharing (by the numpy path for now, whatever the backend:
-    # the compiled one agrees with it to rounding, which moves two outputs of tests/data/reference_outputs.json,
-    # a chaotic sample's and a sideband amplitude that 1 ulp of torque moves by 3e-9, beyond their tolerance)
+    # 1-3. rough surface, fractal contact and TVMS with load sharing
     R_rms = wear_roughness(config, values)
     mesh = mesh_stiffness(
         geometry, grid.nodes, torque=values["torque"], D=values["D"], G=values["G"], hardness=values["hardness"],
         kappa_c=values["kappa_c"], coupling_factor=values["coupling_factor"], contact_mode=s.contact_mode,
-        coupling=s.coupling, gamma=s.wm_gamma, structural=_structural(geometry, s.steps_per_mesh), backend="numpy",
+        coupling=s.coupling, gamma=s.wm_gamma, structural=_structural(geometry, s.steps_per_mesh),
+        backend=backend if stiffness_backend is None else stiffness_backend,
     )
     clock.lap("stiffness")
     # 4-5. Archard wear along the profile and the wear-induced profile error
@@ -215,11 +218,12 @@ def paper_grid_inputs() -> dict[str, NDArray[np.float64]]:
 
 
 def kernels_cached() -> bool:
-    """Whether numba's on-disk cache holds the chain's dynamics kernel, compiled from this source (it takes about 20 s
-    to compile; the other kernels about 1 s)."""
+    """Whether numba's on-disk cache holds the chain's dynamics kernel (about 20 s to compile) and its contact solve
+    (about 3 s), compiled from their sources (the other kernels take about 1 s)."""
     from ._dynamics_kernel import kernel_cached
+    from ._stiffness_kernel import kernel_cached as contact_cached
 
-    return kernel_cached()
+    return kernel_cached() and contact_cached()
 
 
 def compile_kernels() -> None:

@@ -14,6 +14,11 @@ mesh stiffness moves its RMS by 3 % and its back-flank fraction from 0.035 to 0.
 move them by up to 5 % and 21 %). Its stored values are those of this machine's rounding: the case lists it
 under ``chaotic``, and the test compares the kernel on it with the numpy path run beside it (they do the
 same arithmetic), not with the stored values.
+
+Each case also stores ``ulp_sensitivity``: per output and sample, the largest relative change of its elements
+when the torque moves by 1 ulp (numpy path). The test holds a sample to 1e-9, or to 30 times that when larger:
+the compiled contact solve agrees with numpy's to rounding, not to the bit (numpy's SIMD exp, expm1 and log1p
+differ from libm in the last bit), and one sideband of a separating sample moves by 3.6e-9 under 1 ulp.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import pathlib
 import numpy as np
 
 from gearuq.physics.chain import DEFAULT_OUTPUTS, evaluate_chain, paper_grid_inputs
+from gearuq.physics.inputs import resolve_inputs
 from gearuq.physics.params import preset
 
 HERE = pathlib.Path(__file__).resolve().parent
@@ -53,11 +59,22 @@ def cases() -> list[dict]:
     ]
 
 
+def ulp_sensitivity(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per sample, the largest relative change of an output's elements when the torque moves by 1 ulp (a to b)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(a == b, 0.0, np.abs(b - a) / np.abs(a))
+    return rel.reshape(len(a), -1).max(axis=1) if rel.size else np.zeros(len(a))
+
+
 def main() -> None:
     out = []
     for case in cases():
         cfg = preset(case["preset"], **case["changes"])
         r = evaluate_chain(case["inputs"], cfg, outputs=DEFAULT_OUTPUTS, backend="numpy")
+        # 1 ulp more torque: how far the rounding alone moves each sample (the test's tolerance follows it)
+        torque = np.asarray(resolve_inputs(cfg, dict(case["inputs"]))["torque"], dtype=float)
+        nudged = {**case["inputs"], "torque": np.nextafter(torque, np.inf)}
+        r_nudged = evaluate_chain(nudged, cfg, outputs=DEFAULT_OUTPUTS, backend="numpy")
         if case["name"] == "contact_loss_no_separation":
             assert np.all(r["contact_loss_fraction"] == 0.0), "a reference sample separates"
         if case["name"] == "contact_loss_separating":
@@ -69,6 +86,8 @@ def main() -> None:
             "chaotic": case.get("chaotic", []),
             "inputs": {k: np.asarray(v).tolist() for k, v in case["inputs"].items()},
             "outputs": {k: np.asarray(v).tolist() for k, v in r.outputs.items()},
+            "ulp_sensitivity": {k: ulp_sensitivity(np.asarray(v), np.asarray(r_nudged[k])).tolist()
+                                for k, v in r.outputs.items()},
         })
     (HERE / "reference_outputs.json").write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {HERE / 'reference_outputs.json'}: {sum(len(c['inputs']['meshing_count']) for c in out)} samples")

@@ -28,21 +28,44 @@ def test_reference_covers_the_required_samples():
     assert min(back["back_flank_contact_fraction"]) > 0.0 and max(back["mesh_force_min"]) < 0.0
 
 
+def _rtol(case: dict, name: str) -> np.ndarray:
+    """Per sample: 1e-9, or 30 times how far 1 ulp of torque moves the output (stored by make_reference.py), when
+    that is larger: a sample whose rounding alone moves it by more cannot be held to 1e-9 against another path."""
+    return np.maximum(1e-9, 30.0 * np.asarray(case["ulp_sensitivity"][name], dtype=float))
+
+
 @pytest.mark.parametrize("case", DATA, ids=[c["name"] for c in DATA])
 def test_optimised_chain_matches_the_numpy_reference(case):
-    """Every output of every sample within 1e-9 of the stored numpy path's; a chaotic sample's (its record depends on
-    the machine's rounding, see make_reference.py) within 1e-9 of the numpy path's run here, on the same batch."""
+    """Every output of every sample within 1e-9 of the stored numpy path's (or 30x its 1-ulp sensitivity); a chaotic
+    sample's (its record depends on the machine's rounding, see make_reference.py) within 1e-9 of the numpy path's
+    run here, on the same batch and the same contact solve."""
     cfg = preset(case["preset"], **case["changes"])
     expected = case["outputs"]
     inputs = {k: np.asarray(v) for k, v in case["inputs"].items()}
     result = evaluate_chain(inputs, cfg, outputs=list(expected))
     chaotic = np.asarray(case.get("chaotic", []), dtype=int)
-    here = evaluate_chain(inputs, cfg, outputs=list(expected), backend="numpy") if chaotic.size else None
+    # the numpy dynamics on the same (compiled) contact solve: the two contact solves agree to rounding, not the bit
+    here = (evaluate_chain(inputs, cfg, outputs=list(expected), backend="numpy", stiffness_backend="auto")
+            if chaotic.size else None)
     for name, values in expected.items():
         want = np.asarray(values, dtype=float)
+        rtol = _rtol(case, name)
         if here is not None:
             want[chaotic] = here[name][chaotic]
-        assert_allclose(result[name], want, rtol=1e-9, atol=1e-300, err_msg=name)
+            rtol[chaotic] = 1e-9
+        got = np.asarray(result[name], dtype=float)
+        for i in range(len(want)):
+            assert_allclose(got[i], want[i], rtol=rtol[i], atol=1e-300, err_msg=f"{name}, sample {i}")
+
+
+def test_only_ill_conditioned_samples_get_a_wider_tolerance():
+    """Outside the chaotic sample, one sample of one output has a 1-ulp sensitivity above 1e-10 (a sideband of a
+    separating sample: 3.6e-9), so 1e-9 holds for everything else; the chaotic one moves by per cent."""
+    wide = [(c["name"], name, i) for c in DATA for name in c["outputs"]
+            for i, v in enumerate(c["ulp_sensitivity"][name]) if v > 1e-10 and i not in c.get("chaotic", [])]
+    assert wide == [("contact_loss_separating", "sideband_amplitude", 4)]
+    back = next(c for c in DATA if c["name"] == "back_flank_contact")
+    assert back["ulp_sensitivity"]["vibration_rms"][1] > 1e-3
 
 
 def test_a_chaotic_reference_sample_is_compared_with_the_numpy_path_run_beside_it():
