@@ -233,6 +233,13 @@ def _decode_text(values: NDArray[Any]) -> NDArray[np.object_]:
                     dtype=object).reshape(a.shape)
 
 
+def _plain_index(var: Any) -> bool:
+    """Whether an index coordinate's stored values are its values (integers that no CF attribute decodes)."""
+    cf = {"_FillValue", "missing_value", "scale_factor", "add_offset", "calendar"}
+    return (np.dtype(var.dtype).kind in "iu" and np.dtype(var.encoding.get("dtype", var.dtype)) == var.dtype
+            and not (cf & (set(var.encoding) | set(var.attrs))) and "since" not in str(var.attrs.get("units", "")))
+
+
 def _read_root(path: Path) -> dict[str, Any]:
     """The global attributes in ``path/zarr.json``; :class:`ArchiveCorrupt` when the document is damaged."""
     meta = path / "zarr.json"
@@ -437,8 +444,11 @@ class Archive:
         for dim in ds.dims:
             if dim in ds.coords and ds[dim].dims == (dim,) and dim not in ds.xindexes:
                 var = ds[dim].variable
-                values = read_direct(self._array(str(dim)))
-                index[dim] = var.load() if values is None else xr.Variable(dim, values, var.attrs, var.encoding)
+                values = read_direct(self._array(str(dim))) if _plain_index(var) else None
+                if values is None or values.shape != (ds.sizes[dim],) or values.dtype != var.dtype:
+                    index[dim] = var.load()  # xarray's own decoding (or an archive that grew since it was opened)
+                else:
+                    index[dim] = xr.Variable(dim, values, var.attrs, var.encoding)
         ds = ds.assign_coords(index)
         out = xr.Dataset({k: ds[k].variable for k in layout_order(ds.data_vars, ds.attrs)},
                          coords={k: ds.coords[k].variable for k in _coord_order(ds.coords)}, attrs=ds.attrs)

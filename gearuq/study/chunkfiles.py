@@ -2,16 +2,20 @@
 
 zarr-python reads an array chunk by chunk through its asynchronous codec pipeline, at about 0.4-0.5 ms per chunk
 on this machine. A study of 1,048,576 evaluations in chunks of 256 has 4,096 chunks per variable and 18
-per-sample variables, so reading what the analysis needs took about 30 s of its 47 s (``benchmarks/scale.py
---full --chunk 256``). The archive's numeric variables have one simple form, which this module reads directly:
-the file of chunk ``i`` is ``NAME/c/i[/0...]``, holding the C-order little-endian bytes of the whole chunk
-compressed by zstd (zarr v3's ``bytes`` and ``zstd`` codecs), and a chunk without a file holds the fill value
-(zarr does not write chunks that equal it). That is about 80 microseconds per chunk.
+per-sample variables: reading what the analysis needs took 31 s, of 47 s for the analysis in a run and 57 s for
+``gearuq analyse`` alone (``benchmarks/scale.py --full --chunk 256``). The archive's numeric variables have one
+simple form, which this module reads directly: the file of chunk ``i`` is ``NAME/c/i[/0...]``, holding the
+C-order little-endian bytes of the whole chunk compressed by zstd (zarr v3's ``bytes`` and ``zstd`` codecs), and
+a chunk without a file holds the fill value (zarr does not write chunks that equal it). That is about 80
+microseconds per chunk.
 
 Anything else (text, sharding, other codecs or stores, chunks over more than the sample axis) returns None and the
 caller reads through zarr. The values are those zarr returns (``tests/study/test_chunkfiles.py`` compares them on
 every variable of an archive, with pending and damaged chunks); a chunk that does not decode to its size is
-reported by its index, as zarr would fail on it.
+reported by its index (:class:`ChunkUnreadable`, an :class:`ArchiveCorrupt`: exit status 4), as zarr would fail
+on it. Other OS errors (a chunk file that cannot be opened) are raised as they are. One difference, on the safe
+side: a folder where a chunk file should be, or a file where a chunk's folder should be, is damage here; zarr's
+local store reads it as the fill value.
 """
 
 from __future__ import annotations
@@ -22,14 +26,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import ArchiveCorrupt
+
 __all__ = ["read_direct", "ChunkUnreadable"]
 
 
-class ChunkUnreadable(ValueError):
-    """A chunk file that does not decode to its chunk: ``chunk`` is its index along the sample axis."""
+class ChunkUnreadable(ArchiveCorrupt):
+    """A chunk file that does not decode to its chunk (exit status 4): ``chunk`` is its index along the sample
+    axis."""
 
-    def __init__(self, name: str, chunk: int, why: str) -> None:
-        super().__init__(f"{name}: chunk {chunk} is unreadable: {why}")
+    def __init__(self, root: Path, name: str, chunk: int, size: int, why: str) -> None:
+        super().__init__(f"{root}: variable {name!r}, chunk {chunk} (samples {chunk * size}-{(chunk + 1) * size - 1}) "
+                         f"is unreadable: {why}; `python -m gearuq verify {root}` lists what else is damaged")
         self.name, self.chunk, self.why = name, chunk, why
 
 
@@ -74,6 +82,8 @@ def read_direct(arr: Any, *, errors: dict[int, str] | None = None) -> NDArray[An
 
     folder, dtype, chunks = form
     n = int(arr.shape[0])
+    if n == 0 or 0 in chunks:
+        return np.zeros(arr.shape, dtype=np.dtype(arr.dtype))
     size = chunks[0]
     n_chunks = -(-n // size)
     expected = int(np.prod(chunks)) * dtype.itemsize
@@ -83,18 +93,23 @@ def read_direct(arr: Any, *, errors: dict[int, str] | None = None) -> NDArray[An
     tail = (0,) * (arr.ndim - 1)
     encode = arr.metadata.encode_chunk_key
     for c in range(n_chunks):
+        why = ""
         try:
+            data = (folder / encode((c,) + tail)).read_bytes()
+        except FileNotFoundError:
+            continue
+        except (IsADirectoryError, NotADirectoryError) as err:  # zarr would read a fill value here: it is damage
+            why = f"{type(err).__name__}: {err.strerror}"
+        if not why:
             try:
-                data = (folder / encode((c,) + tail)).read_bytes()
-            except FileNotFoundError:
-                continue
-            raw = codec.decode(data)
-            if len(raw) != expected:
-                raise ValueError(f"decoded {len(raw)} bytes, a chunk has {expected}")
-        except Exception as err:  # noqa: BLE001 - any failure to read or decode is this chunk's damage
-            why = f"{type(err).__name__}: {err}"
+                raw = codec.decode(data)
+                if len(raw) != expected:
+                    raise ValueError(f"decoded {len(raw)} bytes, a chunk has {expected}")
+            except Exception as err:  # noqa: BLE001 - any failure to decode is this chunk's damage
+                why = f"{type(err).__name__}: {err}"
+        if why:
             if errors is None:
-                raise ChunkUnreadable(str(arr.path), c, why) from err
+                raise ChunkUnreadable(Path(arr.store.root), str(arr.path), c, size, why)
             errors[c] = why
             continue
         flat[c] = np.frombuffer(raw, dtype=dtype)

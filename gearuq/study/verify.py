@@ -227,11 +227,12 @@ class _Checker:
                 unreadable: dict[int, str] = {}
                 whole = read_direct(arr, errors=unreadable)
                 if whole is not None:  # the numeric variables: straight from their chunk files
+                    own = int(arr.chunks[0])  # the variable's own chunks (a mismatch is flagged by the metadata check)
                     for c, why in sorted(unreadable.items()):
-                        if c * size < n:
-                            self.bad(name, f"chunk {c} {_samples(slice(c * size, min((c + 1) * size, n)))}",
+                        if c * own < n:
+                            self.bad(name, f"chunk {c} {_samples(slice(c * own, min((c + 1) * own, n)))}",
                                      f"unreadable: {why.splitlines()[0]}")
-                    if not any(c * size < n for c in unreadable):
+                    if not any(c * own < n for c in unreadable):
                         self.values[name] = whole[:n]
                     continue
                 parts, broken = [], False

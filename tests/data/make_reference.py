@@ -62,8 +62,10 @@ def cases() -> list[dict]:
 def ulp_sensitivity(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Per sample, the largest relative change of an output's elements when the torque moves by 1 ulp (a to b)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(a == b, 0.0, np.abs(b - a) / np.abs(a))
-    return rel.reshape(len(a), -1).max(axis=1) if rel.size else np.zeros(len(a))
+        rel = np.where(a == b, 0.0, np.abs(b - a) / np.maximum(np.abs(a), np.abs(b)))
+    worst = rel.reshape(len(a), -1).max(axis=1) if rel.size else np.zeros(len(a))
+    assert np.isfinite(worst).all(), "an output is not finite: its tolerance would never fail"
+    return worst
 
 
 def main() -> None:

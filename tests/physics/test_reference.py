@@ -6,6 +6,7 @@ in the same commit that explains it.
 
 import json
 import pathlib
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -34,28 +35,40 @@ def _rtol(case: dict, name: str) -> np.ndarray:
     return np.maximum(1e-9, 30.0 * np.asarray(case["ulp_sensitivity"][name], dtype=float))
 
 
-@pytest.mark.parametrize("case", DATA, ids=[c["name"] for c in DATA])
-def test_optimised_chain_matches_the_numpy_reference(case):
-    """Every output of every sample within 1e-9 of the stored numpy path's (or 30x its 1-ulp sensitivity); a chaotic
-    sample's (its record depends on the machine's rounding, see make_reference.py) within 1e-9 of the numpy path's
-    run here, on the same batch and the same contact solve."""
+def _compare(case: dict, stiffness_backend: str, rtol: Callable[[dict, str], np.ndarray]) -> None:
+    """The compiled chain with the contact solve ``stiffness_backend`` against the stored numpy outputs; a chaotic
+    sample against the numpy dynamics run here on the same contact solve (they do the same arithmetic)."""
     cfg = preset(case["preset"], **case["changes"])
     expected = case["outputs"]
     inputs = {k: np.asarray(v) for k, v in case["inputs"].items()}
-    result = evaluate_chain(inputs, cfg, outputs=list(expected))
+    result = evaluate_chain(inputs, cfg, outputs=list(expected), stiffness_backend=stiffness_backend)
     chaotic = np.asarray(case.get("chaotic", []), dtype=int)
-    # the numpy dynamics on the same (compiled) contact solve: the two contact solves agree to rounding, not the bit
-    here = (evaluate_chain(inputs, cfg, outputs=list(expected), backend="numpy", stiffness_backend="auto")
+    here = (evaluate_chain(inputs, cfg, outputs=list(expected), backend="numpy", stiffness_backend=stiffness_backend)
             if chaotic.size else None)
     for name, values in expected.items():
         want = np.asarray(values, dtype=float)
-        rtol = _rtol(case, name)
+        tol = rtol(case, name)
         if here is not None:
             want[chaotic] = here[name][chaotic]
-            rtol[chaotic] = 1e-9
+            tol[chaotic] = 1e-9
         got = np.asarray(result[name], dtype=float)
         for i in range(len(want)):
-            assert_allclose(got[i], want[i], rtol=rtol[i], atol=1e-300, err_msg=f"{name}, sample {i}")
+            assert_allclose(got[i], want[i], rtol=tol[i], atol=1e-300, err_msg=f"{name}, sample {i}")
+
+
+@pytest.mark.parametrize("case", DATA, ids=[c["name"] for c in DATA])
+def test_optimised_chain_matches_the_numpy_reference(case):
+    """Every output of every sample within 1e-9 of the stored numpy path's, with the numpy contact solve (the
+    compiled dynamics, VMD and features); a chaotic sample's (its record depends on the machine's rounding, see
+    make_reference.py) within 1e-9 of the numpy path's run here, on the same batch."""
+    _compare(case, "numpy", lambda c, name: np.full(len(c["outputs"][name]), 1e-9))
+
+
+@pytest.mark.parametrize("case", DATA, ids=[c["name"] for c in DATA])
+def test_default_chain_matches_the_numpy_reference_to_its_rounding(case):
+    """The default chain (the compiled contact solve too, which agrees with numpy's to rounding, not the bit:
+    numpy's SIMD exp, expm1 and log1p against libm) within 1e-9, or 30 times a sample's 1-ulp sensitivity."""
+    _compare(case, "auto", _rtol)
 
 
 def test_only_ill_conditioned_samples_get_a_wider_tolerance():
@@ -64,6 +77,7 @@ def test_only_ill_conditioned_samples_get_a_wider_tolerance():
     wide = [(c["name"], name, i) for c in DATA for name in c["outputs"]
             for i, v in enumerate(c["ulp_sensitivity"][name]) if v > 1e-10 and i not in c.get("chaotic", [])]
     assert wide == [("contact_loss_separating", "sideband_amplitude", 4)]
+    assert all(np.isfinite(v).all() for c in DATA for v in c["ulp_sensitivity"].values())
     back = next(c for c in DATA if c["name"] == "back_flank_contact")
     assert back["ulp_sensitivity"]["vibration_rms"][1] > 1e-3
 

@@ -142,3 +142,59 @@ def test_the_archive_dataset_is_what_xarray_opens(archive):
         assert ds[name].identical(ref[name]), name
         assert ds[name].dtype == ref[name].dtype, name
         assert repr(sorted(ds[name].encoding.items())) == repr(sorted(ref[name].encoding.items())), name  # NaN fills
+
+
+def test_empty_arrays_read_as_zarr_reads_them(tmp_path):
+    g = zarr.open_group(zarr.storage.LocalStore(tmp_path / "z.zarr"), mode="w", zarr_format=3)
+    for shape, chunks in (((0,), (8,)), ((0, 3), (8, 3)), ((10, 0), (8, 0))):
+        arr = g.create_array(f"a{len(shape)}{shape[-1]}", shape=shape, chunks=chunks, dtype="float64")
+        values = read_direct(arr)
+        assert values is not None and _same(values, np.asarray(arr[...])), shape
+
+
+def test_a_folder_in_place_of_a_chunk_file_is_damage_not_a_fill_value(archive, tmp_path):
+    work = tmp_path / "f.zarr"
+    shutil.copytree(archive, work)
+    target = work / "y" / "c" / "1"
+    target.unlink()
+    target.mkdir()
+    errors: dict[int, str] = {}
+    values = read_direct(_group(work)["y"], errors=errors)
+    assert list(errors) == [1] and "IsADirectoryError" in errors[1]
+    assert np.isnan(values[10:20]).all()
+
+
+@pytest.mark.parametrize("command", ["show", "analyse"])
+def test_a_damaged_status_chunk_is_named_and_exits_4(archive, tmp_path, capsys, command):
+    from gearuq.cli import main
+
+    work = tmp_path / "res" / "f.zarr"
+    shutil.copytree(archive, work)
+    target = work / "status" / "c" / "1"
+    target.write_bytes(b"\x28\xb5\x2f\xfd" + bytes(12))
+    capsys.readouterr()
+    assert main([command, str(work)]) == 4
+    out = capsys.readouterr()
+    assert "internal error" not in out.err and "Traceback" not in out.err
+    assert "status" in out.err and "chunk 1" in out.err, out.err
+
+
+def test_verify_maps_damage_to_the_samples_of_the_variables_own_chunks(archive, tmp_path, capsys):
+    """A variable rewritten in chunks of 5 (the archive's are 10): damage in its chunk 7 is samples 35-39."""
+    from gearuq.cli import main
+
+    work = tmp_path / "res" / "f.zarr"
+    shutil.copytree(archive, work)
+    g = zarr.open_group(zarr.storage.LocalStore(work), mode="r+", zarr_format=3)
+    old = g["x2"]
+    values, attrs, dims = np.asarray(old[...]), old.attrs.asdict(), old.metadata.dimension_names
+    del g["x2"]
+    new = g.create_array("x2", shape=values.shape, chunks=(5,), dtype="float64", dimension_names=dims,
+                         attributes=attrs, fill_value=np.nan)
+    new[...] = values
+    target = work / "x2" / "c" / "7"
+    target.write_bytes(b"\x28\xb5\x2f\xfd" + bytes(12))
+    capsys.readouterr()
+    assert main(["verify", str(work)]) == 4
+    out = capsys.readouterr()
+    assert "chunk 7 (samples 35-39)" in out.out + out.err

@@ -403,8 +403,11 @@ from gearuq.study.schedulers import Session, Task
 
 def compiled():
     from gearuq.physics._dynamics_kernel import simulate_kernel
-    stats = simulate_kernel.stats
-    return [sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]
+    from gearuq.physics._stiffness_kernel import solve_rough_kernel
+    counts = []
+    for kernel in (simulate_kernel, solve_rough_kernel):
+        counts += [sum(kernel.stats.cache_hits.values()), sum(kernel.stats.cache_misses.values())]
+    return counts
 
 model = GearChainModel(preset("paper", contact_loss=True), ("vibration_max",))
 ahead = model.compile_command() is not None
@@ -418,8 +421,9 @@ print(json.dumps({"ahead": ahead, "workers": list(workers.values()), "status": [
 
 @pytest.mark.slow
 def test_a_cold_run_compiles_the_kernel_once_ahead_and_every_worker_loads_it(tmp_path):
-    """An empty numba cache: the run compiles the dynamics kernel in one process of its own while its cluster starts,
-    and both workers load it from the cache (a hit, no compile); the next run finds it cached and starts none."""
+    """An empty numba cache: the run compiles the dynamics kernel and the contact solve in one process of its own
+    while its cluster starts, and both workers load them from the cache (a hit, no compile); the next run finds them
+    cached and starts none."""
     import json
 
     env = dict(ENV, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
@@ -433,7 +437,7 @@ def test_a_cold_run_compiles_the_kernel_once_ahead_and_every_worker_loads_it(tmp
     first = cold_run()
     assert first["ahead"] is True and first["status"] == [Status.OK, Status.OK]
     assert len(first["workers"]) == 2
-    for hits, misses in first["workers"]:
-        assert (hits, misses) == (1, 0), first  # loaded from the cache the compiling process filled; never compiled
+    for counts in first["workers"]:  # hits and misses of the dynamics kernel, then of the contact solve's
+        assert counts == [1, 0, 1, 0], first  # loaded from the cache the compiling process filled; never compiled
     second = cold_run()
-    assert second["ahead"] is False and all(w == [1, 0] for w in second["workers"]), second
+    assert second["ahead"] is False and all(w == [1, 0, 1, 0] for w in second["workers"]), second
