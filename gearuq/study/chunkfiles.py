@@ -35,8 +35,8 @@ class ChunkUnreadable(ArchiveCorrupt):
     """A chunk file that does not decode to its chunk (exit status 4): ``chunk`` is its index along the sample
     axis."""
 
-    def __init__(self, root: Path, name: str, chunk: int, size: int, why: str) -> None:
-        super().__init__(f"{root}: variable {name!r}, chunk {chunk} (samples {chunk * size}-{(chunk + 1) * size - 1}) "
+    def __init__(self, root: Path, name: str, chunk: int, samples: range, why: str) -> None:
+        super().__init__(f"{root}: variable {name!r}, chunk {chunk} (samples {samples.start}-{samples.stop - 1}) "
                          f"is unreadable: {why}; `python -m gearuq verify {root}` lists what else is damaged")
         self.name, self.chunk, self.why = name, chunk, why
 
@@ -109,7 +109,8 @@ def read_direct(arr: Any, *, errors: dict[int, str] | None = None) -> NDArray[An
                 why = f"{type(err).__name__}: {err}"
         if why:
             if errors is None:
-                raise ChunkUnreadable(Path(arr.store.root), str(arr.path), c, size, why)
+                raise ChunkUnreadable(Path(arr.store.root), str(arr.path), c, range(c * size, min((c + 1) * size, n)),
+                                      why)
             errors[c] = why
             continue
         flat[c] = np.frombuffer(raw, dtype=dtype)

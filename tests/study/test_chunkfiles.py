@@ -87,7 +87,7 @@ def test_a_damaged_chunk_is_named_by_its_index_and_the_rest_still_reads(archive,
         np.asarray(g["y"][...])
     with pytest.raises(ChunkUnreadable) as info:
         read_direct(g["y"])
-    assert info.value.chunk == 2 and info.value.name == "y"
+    assert info.value.chunk == 2 and info.value.name == "y" and "(samples 20-29)" in str(info.value)
     errors: dict[int, str] = {}
     values = read_direct(g["y"], errors=errors)
     assert list(errors) == [2]
@@ -177,6 +177,8 @@ def test_a_damaged_status_chunk_is_named_and_exits_4(archive, tmp_path, capsys, 
     out = capsys.readouterr()
     assert "internal error" not in out.err and "Traceback" not in out.err
     assert "status" in out.err and "chunk 1" in out.err, out.err
+    if command == "analyse":  # raised by the reader itself, with the samples of the chunk
+        assert "chunk 1 (samples 10-19)" in out.err, out.err
 
 
 def test_verify_maps_damage_to_the_samples_of_the_variables_own_chunks(archive, tmp_path, capsys):
@@ -198,3 +200,15 @@ def test_verify_maps_damage_to_the_samples_of_the_variables_own_chunks(archive, 
     assert main(["verify", str(work)]) == 4
     out = capsys.readouterr()
     assert "chunk 7 (samples 35-39)" in out.out + out.err
+
+
+def test_a_damaged_last_chunk_names_the_samples_it_holds(archive, tmp_path):
+    work = tmp_path / "f.zarr"
+    shutil.copytree(archive, work)
+    g = _group(archive)
+    last = -(-g["y"].shape[0] // g["y"].chunks[0]) - 1
+    (work / "y" / "c" / str(last)).write_bytes(b"\x28\xb5\x2f\xfd" + bytes(12))
+    with pytest.raises(ChunkUnreadable) as info:
+        read_direct(_group(work)["y"])
+    n = g["y"].shape[0]
+    assert f"chunk {last} (samples {last * 10}-{n - 1})" in str(info.value) and n - 1 < last * 10 + 9
