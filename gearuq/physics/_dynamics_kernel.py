@@ -19,13 +19,11 @@ the kernel 2 times slower.)
 
 from __future__ import annotations
 
-import os
-
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _dynamics_events, _dynamics_layout, _dynamics_scalar
+from . import _dynamics_events, _dynamics_layout, _dynamics_scalar, _numba_cache
 from ._dynamics_events import WORK_ROWS, refine_substep
 from ._dynamics_layout import (
     BACK,
@@ -99,21 +97,6 @@ from ._dynamics_layout import (
     P,
 )
 from ._dynamics_scalar import force, force_rate, hermite_extrema, inline_jitable, mode_of, negative_fraction
-
-
-def _invalidate_stale_cache() -> None:
-    """numba's on-disk cache of the kernel is keyed on this file's modification time only, but the compiled
-    kernel also contains the functions of the modules it calls: if one of them is newer, make this file as
-    new (where it can be written), so that numba compiles the kernel again instead of loading a stale one."""
-    try:
-        newest = max(os.stat(str(m.__file__)).st_mtime for m in (_dynamics_events, _dynamics_layout, _dynamics_scalar))
-        if newest > os.stat(__file__).st_mtime:
-            os.utime(__file__, (newest, newest))
-    except OSError:  # a read-only installation: its files do not change under it
-        pass
-
-
-_invalidate_stale_cache()
 
 Array = NDArray[np.float64]
 
@@ -233,10 +216,7 @@ def _step_ends(W: Array, l: int) -> tuple[float, ...]:
 def kernel_cached() -> bool:
     """Whether numba's on-disk cache holds :func:`simulate_kernel` compiled from this source file: its first call in
     a process then loads it (about 0.3 s) instead of compiling it (about 20 s). False when it cannot tell."""
-    try:
-        return bool(simulate_kernel._cache._cache_file._load_index())  # type: ignore[attr-defined]  # {}: missing or stale
-    except Exception:  # noqa: BLE001 - numba's cache internals: when they change, say "not cached" (the safe side)
-        return False
+    return _numba_cache.holds(simulate_kernel)
 
 
 def lane_blocks(fields: list[Array]) -> Array:
@@ -744,3 +724,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
 
 
 __all__ = ["simulate_kernel", "lane_blocks", "gather_lane_blocks", "LANES"]
+
+
+# the compiled kernel also contains the functions and constants of the modules it calls
+_numba_cache.bind(simulate_kernel, (_dynamics_events, _dynamics_layout, _dynamics_scalar))

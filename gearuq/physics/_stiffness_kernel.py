@@ -18,14 +18,13 @@ second, a residual that is not finite, and after the last iteration no convergen
 from __future__ import annotations
 
 import math
-import os
 
 import numba
 import numpy as np
 from numba.extending import register_jitable
 from numpy.typing import NDArray
 
-from . import contact
+from . import _numba_cache, contact
 from .contact import _EP1_EXP, _EP1_LOAD, _EP1_STIFF, _EP2_EXP, _EP2_LOAD, _EP2_STIFF
 
 Array = NDArray[np.float64]
@@ -46,19 +45,6 @@ PAIR_MAX_ITER = 60  # stiffness._newton_pair's max_iter
 SINGLE_MAX_ITER = 100  # contact._solve_single's max_iter
 
 
-def _invalidate_stale_cache() -> None:
-    """numba's on-disk cache of the kernel is keyed on this file's modification time only, but the kernel also
-    holds the Kogut-Etsion constants of contact.py: if that file is newer, make this one as new (where it can be
-    written), so that numba compiles the kernel again instead of loading a stale one."""
-    try:
-        newest = os.stat(str(contact.__file__)).st_mtime
-        if newest > os.stat(__file__).st_mtime:
-            os.utime(__file__, (newest, newest))
-    except OSError:  # a read-only installation: its files do not change under it
-        pass
-
-
-_invalidate_stale_cache()
 
 _jit = register_jitable(error_model="numpy")  # a division by zero gives inf/nan, as in numpy
 
@@ -340,9 +326,10 @@ def solve_rough_kernel(cs: Array, log_F: Array, u0: Array, F_tot: Array, kappa: 
     return OK, -1
 
 
+# the compiled kernel also holds the Kogut-Etsion constants of contact.py
+_numba_cache.bind(solve_rough_kernel, (contact,))
+
+
 def kernel_cached() -> bool:
     """Whether numba's on-disk cache holds :func:`solve_rough_kernel` compiled from this source file."""
-    try:
-        return bool(solve_rough_kernel._cache._cache_file._load_index())  # type: ignore[attr-defined]
-    except Exception:  # noqa: BLE001 - numba's cache internals: when they change, say "not cached" (the safe side)
-        return False
+    return _numba_cache.holds(solve_rough_kernel)
