@@ -471,7 +471,7 @@ def _solve_rough_compiled(geometry: MeshGeometry, grid: PhaseGrid, consts: Fract
         return np.ascontiguousarray(a, dtype=np.float64)
 
     status, e = kern.solve_rough_kernel(
-        cs, c64(np.log(F_tot)), c64(np.log(consts.area_elastic) + 20.0), c64(F_tot), c64(kappa),
+        cs, c64(np.log(F_tot)), c64(la_ec + 20.0), c64(F_tot), c64(kappa),
         c64(np.broadcast_to(coup, (n_samples, n_phase))), c64(c_s), c64(rho1), c64(rho2),
         np.ascontiguousarray(grid.pairs == 2), float(geometry.contact_modulus), float(k_h), mode == "series",
         float(rtol), pair_force, contact_k, log_spot)
