@@ -10,8 +10,8 @@ one.
 from __future__ import annotations
 
 import hashlib
+import os
 from collections.abc import Iterable
-from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -20,7 +20,8 @@ def sources_digest(modules: Iterable[ModuleType]) -> str:
     """sha256 over the source files of ``modules``, in their order."""
     h = hashlib.sha256()
     for m in modules:
-        h.update(Path(str(m.__file__)).read_bytes())
+        with open(str(m.__file__), "rb") as source:
+            h.update(source.read())
     return h.hexdigest()
 
 
@@ -30,10 +31,15 @@ def bind(kernel: Any, modules: Iterable[ModuleType]) -> None:
     its first call and writes the index again). Call it when the kernel is defined, before its first call."""
     try:
         digest = sources_digest(modules)
-        record = Path(str(kernel._cache._cache_file._index_path) + ".sources")
-        if not record.is_file() or record.read_text() != digest:
+        record = str(kernel._cache._cache_file._index_path) + ".sources"
+        bound = ""
+        if os.path.isfile(record):
+            with open(record) as f:
+                bound = f.read()
+        if bound != digest:
             kernel._cache.flush()
-            record.write_text(digest)
+            with open(record, "w") as f:
+                f.write(digest)
     except (OSError, AttributeError):  # a cache that cannot be written, or numba's internals changed: as before
         pass
 
