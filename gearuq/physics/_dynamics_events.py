@@ -201,18 +201,26 @@ def _values(w: NDArray[np.float64], z: int, s: float, mode: int, tab: NDArray[np
 
 
 @jitable
+def _start_values(w: NDArray[np.float64], z: int, s: float, mode: int, tab: NDArray[np.float64], i: int, q0: int,
+                  du: float, basis: tuple[float, float, float, float], par: NDArray[np.float64]) -> tuple[float, ...]:
+    """:func:`_values` at the start of a piece, its derivative kept in row _K1: the first RK4 stage of every
+    :func:`_rk4_piece` from that state (the root's trials and the rest of the sub-step), computed once."""
+    return _derivative(w, z, _K1, _inputs_at(tab, i, q0, s), _long_period(par, basis, du, s), mode, par)
+
+
+@jitable
 def _rk4_piece(w: NDArray[np.float64], z: int, out: int, sa: float, sb: float, mode: int, tab: NDArray[np.float64],
                i: int, q0: int, h: float, du: float, basis: tuple[float, float, float, float],
                par: NDArray[np.float64]) -> tuple[float, ...]:
     """One RK4 step with the law ``mode`` from the fraction ``sa`` to ``sb`` of the sub-step (duration ``h``), from
-    state row ``z`` of ``w`` into row ``out``. Returns :func:`_values` at the end."""
+    state row ``z`` of ``w`` into row ``out``, its first stage the derivative in row _K1 (:func:`_start_values` of
+    row ``z`` at ``sa``). Returns :func:`_values` at the end, whose derivative is left in row _STAGE."""
     hp = (sb - sa) * h
     sm = 0.5 * (sa + sb)
     inp_b = _inputs_at(tab, i, q0, sb)
     inp_m = _inputs_at(tab, i, q0, sm)
     el_b = _long_period(par, basis, du, sb)
     el_m = _long_period(par, basis, du, sm)
-    _derivative(w, z, _K1, _inputs_at(tab, i, q0, sa), _long_period(par, basis, du, sa), mode, par)
     for m in range(N_STATE):
         w[_STAGE, m] = w[z, m] + 0.5 * hp * w[_K1, m]
     _derivative(w, _STAGE, _K2, inp_m, el_m, mode, par)
@@ -341,7 +349,7 @@ def refine_substep(z: NDArray[np.float64], z_trial: NDArray[np.float64], mode: i
         w[_TRIAL, m] = z_trial[m]
     sa = 0.0
     pieces = 0
-    va = _values(w, _START, sa, mode, tab, i, q0, du, basis, par)
+    va = _start_values(w, _START, sa, mode, tab, i, q0, du, basis, par)
     vb = _values(w, _TRIAL, 1.0, mode, tab, i, q0, du, basis, par)
     while True:
         H = (1.0 - sa) * h
@@ -376,9 +384,7 @@ def refine_substep(z: NDArray[np.float64], z_trial: NDArray[np.float64], mode: i
                 # the last update applied to the state to first order, z(s + step) = z(s) + step h z'(s): it
                 # leaves the instant within about 0.5 step^2 (< 1e-12 of the sub-step, 2e-17 s at the defaults)
                 if sa < s + step <= 1.0:
-                    _derivative(w, _ROOT, _STAGE, _inputs_at(tab, i, q0, s), _long_period(par, basis, du, s), mode,
-                                par)
-                    for m in range(N_STATE):
+                    for m in range(N_STATE):  # row _STAGE: the derivative at the root, from the last piece
                         w[_ROOT, m] += step * h * w[_STAGE, m]
                     s += step
                     vr = _values(w, _ROOT, s, mode, tab, i, q0, du, basis, par)
@@ -403,7 +409,7 @@ def refine_substep(z: NDArray[np.float64], z_trial: NDArray[np.float64], mode: i
             w[_START, m] = w[_ROOT, m]
         sa = s
         pieces += 1
-        va = _values(w, _START, sa, mode, tab, i, q0, du, basis, par)
+        va = _start_values(w, _START, sa, mode, tab, i, q0, du, basis, par)
         if sa >= 1.0:
             if keep:  # the new law's values at the end of the sub-step (a switch exactly there)
                 _accumulate(st, 0.0, mode, w, _START, va, _START, va)
