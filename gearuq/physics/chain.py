@@ -23,11 +23,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .dynamics import dynamic_parameters, dynamic_tables, integration_grid, simulate
+from ._validation import require_choice
+from .dynamics import IntegrationGrid, dynamic_parameters, dynamic_tables, integration_grid, simulate
 from .features import (
     amplitude_spectrum,
     deflection_fourier,
     harmonic_amplitudes,
+    imf_decomposition,
     path_average,
     response_features,
     vmd_features,
@@ -37,7 +39,7 @@ from .geometry import MeshGeometry, mesh_geometry
 from .inputs import batch_size, resolve_inputs
 from .outputs import DEFAULT_OUTPUTS, OUTPUTS, SERIES, SIDEBANDS, ChainResult, output_coords, spectrum_bins
 from .params import ModelConfig, preset
-from .stiffness import StructuralCompliance, mesh_stiffness, structural_compliance
+from .stiffness import MeshStiffness, StructuralCompliance, mesh_stiffness, structural_compliance
 from .surface import wear_roughness
 from .wear import profile_error, tooth_wear
 
@@ -121,12 +123,7 @@ def evaluate_chain(
 
     # 1-3. rough surface, fractal contact and TVMS with load sharing
     R_rms = wear_roughness(config, values)
-    mesh = mesh_stiffness(
-        geometry, grid.nodes, torque=values["torque"], D=values["D"], G=values["G"], hardness=values["hardness"],
-        kappa_c=values["kappa_c"], coupling_factor=values["coupling_factor"], contact_mode=s.contact_mode,
-        coupling=s.coupling, gamma=s.wm_gamma, structural=_structural(geometry, s.steps_per_mesh),
-        backend=backend if stiffness_backend is None else stiffness_backend,
-    )
+    mesh = _mesh_stiffness(config, values, geometry, grid, backend if stiffness_backend is None else stiffness_backend)
     clock.lap("stiffness")
     # 4-5. Archard wear along the profile and the wear-induced profile error
     wear = tooth_wear(geometry, mesh, meshing_count=values["meshing_count"], rms_roughness=R_rms,
@@ -186,6 +183,17 @@ def evaluate_chain(
     return result
 
 
+def _mesh_stiffness(config: ModelConfig, values: Mapping[str, NDArray[np.float64]], geometry: MeshGeometry,
+                    grid: IntegrationGrid, backend: str) -> MeshStiffness:
+    """TVMS with load sharing at the grid's nodes (steps 1-3 of :func:`evaluate_chain`), per sample."""
+    s = config.settings
+    return mesh_stiffness(
+        geometry, grid.nodes, torque=values["torque"], D=values["D"], G=values["G"], hardness=values["hardness"],
+        kappa_c=values["kappa_c"], coupling_factor=values["coupling_factor"], contact_mode=s.contact_mode,
+        coupling=s.coupling, gamma=s.wm_gamma, structural=_structural(geometry, s.steps_per_mesh), backend=backend,
+    )
+
+
 def _assemble(wanted: list[str], computed: Mapping[str, Any], config: ModelConfig) -> ChainResult:
     """The requested outputs, as float arrays in the order asked, with the coordinates of their dimensions."""
     outputs = {n: np.asarray(computed[n], dtype=float) for n in wanted}
@@ -226,8 +234,31 @@ def kernels_cached() -> bool:
     return kernel_cached() and contact_cached()
 
 
-def compile_kernels() -> None:
-    """Compile (or load) every numba kernel of the chain, and leave it in numba's on-disk cache: one sample with
-    contact loss and VMD. Run by the study layer in a process of its own while a cold run starts its workers."""
-    evaluate_chain({"torque": np.array([50.0])}, preset("paper", contact_loss=True),
-                   outputs=["vibration_max", "imf1_max"])
+#: The parts of :func:`compile_kernels`, each compiled in a process of its own by a cold run, side by side.
+KERNEL_PARTS = ("dynamics", "others")
+
+
+def compile_kernels(part: str = "all") -> None:
+    """Compile (or load) the chain's numba kernels, and leave them in numba's on-disk cache.
+
+    ``part``: ``'dynamics'``, the dynamics kernel (about 20 s; one sample with contact loss, on the numpy contact
+    solve); ``'others'``, the contact solve and VMD (about 4 s, with the kernels' types of a chain evaluation);
+    ``'all'``, one sample of the chain with contact loss and VMD. The study layer runs the two parts in processes of
+    their own while a cold run starts its workers (on two cores the others then cost no wall time).
+    """
+    require_choice("part", part, KERNEL_PARTS + ("all",))
+    config = preset("paper", contact_loss=True)
+    one = {"torque": np.array([50.0])}
+    if part == "all":
+        evaluate_chain(one, config, outputs=["vibration_max", "imf1_max"])
+    elif part == "dynamics":
+        evaluate_chain(one, config, outputs=["vibration_max"], stiffness_backend="numpy")
+    else:
+        s = config.settings
+        geometry = mesh_geometry(config.pair)
+        grid = integration_grid(geometry, s.steps_per_mesh)
+        _mesh_stiffness(config, resolve_inputs(config, one), geometry, grid, "auto")
+        duration = geometry.hunting_meshes * s.record_hunting_periods / geometry.mesh_frequency
+        n_vmd = int(round(duration * s.vmd_sample_rate))
+        signal = np.sin(2.0 * np.pi * geometry.mesh_frequency / s.vmd_sample_rate * np.arange(n_vmd))[None, :]
+        imf_decomposition(signal, s, geometry.mesh_frequency, demeaned=False, reconstruct=1)

@@ -94,9 +94,10 @@ class Model(Protocol):
         """Load (or compile) whatever the first evaluation would, before the timed work starts."""
         ...
 
-    def compile_command(self) -> list[str] | None:
-        """A command that compiles, into the on-disk cache, what :meth:`warm` would otherwise compile in every worker;
-        None when nothing needs compiling. A local run starts it while it starts its workers."""
+    def compile_commands(self) -> list[list[str]]:
+        """Commands that compile, into the on-disk cache, what :meth:`warm` would otherwise compile in every worker,
+        each in a process of its own; none when nothing needs compiling. A local run starts them side by side while
+        it starts its workers."""
         ...
 
 
@@ -173,12 +174,14 @@ class GearChainModel:
 
         evaluate_chain({"torque": np.array([50.0])}, self.config, outputs=list(self.output_names))
 
-    def compile_command(self) -> list[str] | None:
-        from ..physics.chain import kernels_cached
+    def compile_commands(self) -> list[list[str]]:
+        from ..physics.chain import KERNEL_PARTS, kernels_cached
 
         if kernels_cached():
-            return None
-        return [sys.executable, "-c", "from gearuq.physics.chain import compile_kernels; compile_kernels()"]
+            return []
+        # the dynamics kernel (about 20 s) and the others (about 4 s) side by side: the others cost no wall time
+        return [[sys.executable, "-c", f"from gearuq.physics.chain import compile_kernels; compile_kernels({part!r})"]
+                for part in KERNEL_PARTS]
 
 
 @dataclass(frozen=True)
@@ -236,8 +239,8 @@ class EntryPointModel:
     def warm(self) -> None:
         """Nothing to warm: importing the entry in the worker is part of its first evaluation."""
 
-    def compile_command(self) -> list[str] | None:
-        return None
+    def compile_commands(self) -> list[list[str]]:
+        return []
 
 
 def model_for(study: Study) -> GearChainModel | EntryPointModel:

@@ -549,7 +549,7 @@ class Session:
         self._cluster: Any = None
         self._config: Any = None
         self._warmed: set[str] = set()  # model references whose kernels the workers loaded
-        self._compiler: subprocess.Popen[bytes] | None = None  # compiles the kernels of a cold run (compile_command)
+        self._compilers: list[subprocess.Popen[bytes]] = []  # compile the kernels of a cold run (compile_commands)
 
     def __enter__(self) -> Session:
         return self
@@ -613,41 +613,41 @@ class Session:
         return self.workers or os.cpu_count() or 1
 
     def _compile_ahead(self, model: Model) -> None:
-        """With cold kernels, compile them once, in a process of its own, while the local cluster starts: the workers
-        then load them, instead of every worker compiling them itself (about 20 s each). Only an optimisation: a
-        command that cannot start, or fails, leaves the workers to compile for themselves."""
-        if self.scheduler != "local" or self._compiler is not None:
+        """With cold kernels, compile them once, in processes of their own side by side, while the local cluster
+        starts: the workers then load them, instead of every worker compiling them itself (about 20 s each). Only an
+        optimisation: a command that cannot start, or fails, leaves the workers to compile for themselves."""
+        if self.scheduler != "local" or self._compilers:
             return
-        compile_command = getattr(model, "compile_command", None)  # a Model of the user's may not have it
-        command = compile_command() if compile_command is not None else None
-        if not command:
-            return
+        compile_commands = getattr(model, "compile_commands", None)  # a Model of the user's may not have it
+        commands = compile_commands() if compile_commands is not None else []
         # the import path of this process, as the spawned workers get it (not only PYTHONPATH and the folder)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
-        try:
-            self._compiler = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                              stderr=subprocess.DEVNULL, env=env)
-        except OSError:
-            self._compiler = None
+        for command in commands:
+            try:
+                self._compilers.append(subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                                        stderr=subprocess.DEVNULL, env=env))
+            except OSError:
+                pass
 
-    def _stop_compiler(self, wait: float) -> None:
-        compiler, self._compiler = self._compiler, None
-        if compiler is None:
-            return
-        try:
-            compiler.wait(timeout=wait)  # a failure only means that the workers compile for themselves
-        except subprocess.TimeoutExpired:
-            pass
-        finally:
-            if compiler.poll() is None:
-                compiler.kill()
-                compiler.wait()
+    def _stop_compilers(self, wait: float) -> None:
+        """Wait for the compiling processes, ``wait`` seconds in all; kill those still running then."""
+        compilers, self._compilers = self._compilers, []
+        deadline = time.perf_counter() + wait
+        for compiler in compilers:
+            try:  # a failure only means that the workers compile for themselves
+                compiler.wait(timeout=max(deadline - time.perf_counter(), 0.0))
+            except subprocess.TimeoutExpired:
+                pass
+            finally:
+                if compiler.poll() is None:
+                    compiler.kill()
+                    compiler.wait()
 
     def _warm(self, model: Model) -> None:
         if model.reference in self._warmed:
             return
         t0 = time.perf_counter()
-        self._stop_compiler(self.patience.warm)
+        self._stop_compilers(self.patience.warm)
         left = max(self.patience.warm - (time.perf_counter() - t0), 1.0)  # one bound for the compile and the warm-up
         try:
             self._client.sync(self._client._run, _warm, model, on_error="ignore", callback_timeout=left)
@@ -683,7 +683,7 @@ class Session:
 
     def close(self) -> None:
         """Close the client and the local cluster, each within a bound (idempotent)."""
-        self._stop_compiler(0.0)
+        self._stop_compilers(0.0)
         client, cluster, self._client, self._cluster = self._client, self._cluster, None, None
         _close(client, cluster, self.patience)
         config, self._config = self._config, None

@@ -404,13 +404,14 @@ from gearuq.study.schedulers import Session, Task
 def compiled():
     from gearuq.physics._dynamics_kernel import simulate_kernel
     from gearuq.physics._stiffness_kernel import solve_rough_kernel
+    from gearuq.physics.vmd import _numba_kernel
     counts = []
-    for kernel in (simulate_kernel, solve_rough_kernel):
+    for kernel in (simulate_kernel, solve_rough_kernel, _numba_kernel()):
         counts += [sum(kernel.stats.cache_hits.values()), sum(kernel.stats.cache_misses.values())]
     return counts
 
-model = GearChainModel(preset("paper", contact_loss=True), ("vibration_max",))
-ahead = model.compile_command() is not None
+model = GearChainModel(preset("paper", contact_loss=True), ("vibration_max", "imf1_max"))
+ahead = len(model.compile_commands())
 with Session("local", 2) as session:
     results = list(session.run(model, [Task(0, np.arange(2), {"torque": np.array([45.0, 55.0])})]))
     workers = session._client.run(compiled)
@@ -421,9 +422,9 @@ print(json.dumps({"ahead": ahead, "workers": list(workers.values()), "status": [
 
 @pytest.mark.slow
 def test_a_cold_run_compiles_the_kernel_once_ahead_and_every_worker_loads_it(tmp_path):
-    """An empty numba cache: the run compiles the dynamics kernel and the contact solve in one process of its own
-    while its cluster starts, and both workers load them from the cache (a hit, no compile); the next run finds them
-    cached and starts none."""
+    """An empty numba cache: the run compiles the dynamics kernel, and the contact solve with VMD, in two processes
+    of their own side by side while its cluster starts, and both workers load them from the cache (a hit, no
+    compile); the next run finds them cached and starts none."""
     import json
 
     env = dict(ENV, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
@@ -435,9 +436,9 @@ def test_a_cold_run_compiles_the_kernel_once_ahead_and_every_worker_loads_it(tmp
         return json.loads(r.stdout.strip().splitlines()[-1])
 
     first = cold_run()
-    assert first["ahead"] is True and first["status"] == [Status.OK, Status.OK]
+    assert first["ahead"] == 2 and first["status"] == [Status.OK, Status.OK]
     assert len(first["workers"]) == 2
-    for counts in first["workers"]:  # hits and misses of the dynamics kernel, then of the contact solve's
-        assert counts == [1, 0, 1, 0], first  # loaded from the cache the compiling process filled; never compiled
+    for counts in first["workers"]:  # hits and misses of the dynamics kernel, the contact solve's and VMD's
+        assert counts == [1, 0, 1, 0, 1, 0], first  # loaded from the cache the compiling processes filled
     second = cold_run()
-    assert second["ahead"] is False and all(w == [1, 0, 1, 0] for w in second["workers"]), second
+    assert second["ahead"] == 0 and all(w == [1, 0, 1, 0, 1, 0] for w in second["workers"]), second
