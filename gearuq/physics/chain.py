@@ -241,10 +241,11 @@ KERNEL_PARTS = ("dynamics", "others")
 def compile_kernels(part: str = "all") -> None:
     """Compile (or load) the chain's numba kernels, and leave them in numba's on-disk cache.
 
-    ``part``: ``'dynamics'``, the dynamics kernel (about 20 s; one sample with contact loss, on the numpy contact
-    solve); ``'others'``, the contact solve and VMD (about 4 s, with the kernels' types of a chain evaluation);
-    ``'all'``, one sample of the chain with contact loss and VMD. The study layer runs the two parts in processes of
-    their own while a cold run starts its workers (on two cores the others then cost no wall time).
+    ``part``: ``'dynamics'``, the dynamics kernel (about 19 s; one sample with contact loss, on the numpy contact
+    solve) and its gather of lane blocks; ``'others'``, the contact solve and VMD (about 3.4 s); each with the types
+    of a chain evaluation. ``'all'``: one sample of the chain with contact loss and VMD. The study layer runs the
+    two parts in processes of their own while a cold run starts its workers (on two cores the others then cost no
+    wall time).
     """
     require_choice("part", part, KERNEL_PARTS + ("all",))
     config = preset("paper", contact_loss=True)
@@ -253,6 +254,9 @@ def compile_kernels(part: str = "all") -> None:
         evaluate_chain(one, config, outputs=["vibration_max", "imf1_max"])
     elif part == "dynamics":
         evaluate_chain(one, config, outputs=["vibration_max"], stiffness_backend="numpy")
+        from ._dynamics_kernel import gather_lane_blocks  # used only for a subset of a batch's samples
+
+        gather_lane_blocks(np.zeros((1, 1)), np.zeros(1, dtype=np.int64))
     else:
         s = config.settings
         geometry = mesh_geometry(config.pair)
