@@ -242,14 +242,19 @@ def gather_lane_blocks(blocks: Array, samples: NDArray[np.int64]) -> Array:  # p
     n = samples.shape[0]
     width = blocks.shape[1] // LANES
     out = np.empty((-(-n // LANES), blocks.shape[1]))
-    for j in range(out.shape[0] * LANES):
-        s = samples[min(j, n - 1)]
-        src = blocks[s // LANES]
-        dst = out[j // LANES]
-        lane = s % LANES
-        to = j % LANES
+    source = np.empty(LANES, dtype=np.int64)
+    lane = np.empty(LANES, dtype=np.int64)
+    for b in range(out.shape[0]):
+        for to in range(LANES):
+            s = samples[min(b * LANES + to, n - 1)]
+            source[to] = s // LANES
+            lane[to] = s % LANES
+        dst = out[b]
+        # row by row, the lanes innermost: each row of the block written whole, its lanes read from the one or two
+        # source blocks of neighbouring samples (a lane-by-lane copy strides the whole block on both sides)
         for r in range(width):
-            dst[r * LANES + to] = src[r * LANES + lane]
+            for to in range(LANES):
+                dst[r * LANES + to] = blocks[source[to], r * LANES + lane[to]]
     return out
 
 
