@@ -194,14 +194,21 @@ class DynamicParameters:
     long_cos_gear: NDArray[np.float64]
 
 
-def _substep_derivatives(values: NDArray[np.float64], h: NDArray[np.float64]) -> tuple[NDArray[np.float64],
-                                                                                    NDArray[np.float64]]:
-    """First and second time derivatives at the (start, mid, end) nodes of each sub-step from the quadratic
-    through them (exact for quadratics); ``values`` (n, n_sub, 3), ``h`` (n_sub,) sub-step durations [s]."""
+def _substep_rate(values: NDArray[np.float64], h: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Time derivative at the (start, mid, end) nodes of each sub-step from the quadratic through them (exact for
+    quadratics); ``values`` (n, n_sub, 3), ``h`` (n_sub,) sub-step durations [s]."""
     v0, v1, v2 = values[..., 0], values[..., 1], values[..., 2]
-    first = np.stack([(-3.0 * v0 + 4.0 * v1 - v2) / h, (v2 - v0) / h, (v0 - 4.0 * v1 + 3.0 * v2) / h], axis=-1)
-    second = np.repeat((4.0 * (v0 - 2.0 * v1 + v2) / h**2)[..., None], 3, axis=-1)
-    return first, second
+    first = np.empty(values.shape)
+    first[..., 0] = (-3.0 * v0 + 4.0 * v1 - v2) / h
+    first[..., 1] = (v2 - v0) / h
+    first[..., 2] = (v0 - 4.0 * v1 + 3.0 * v2) / h
+    return first
+
+
+def _substep_acceleration(values: NDArray[np.float64], h: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Second time derivative of that quadratic, the same at the three nodes of a sub-step (a broadcast view)."""
+    v0, v1, v2 = values[..., 0], values[..., 1], values[..., 2]
+    return np.broadcast_to((4.0 * (v0 - 2.0 * v1 + v2) / h**2)[..., None], values.shape)
 
 
 def dynamic_tables(geometry: MeshGeometry, grid: IntegrationGrid, mesh: MeshStiffness, wear_error: NDArray[np.float64],
@@ -217,7 +224,7 @@ def dynamic_tables(geometry: MeshGeometry, grid: IntegrationGrid, mesh: MeshStif
     idx = grid.node_index
     h = (grid.end - grid.start) / geometry.mesh_frequency
     k = mesh.stiffness[:, idx]  # (n, n_sub, 3)
-    k_rate, _ = _substep_derivatives(k, h)
+    k_rate = _substep_rate(k, h)
     zeta = values["mesh_damping_ratio"][:, None, None]
     if settings.mesh_damping == "constant":
         w = (grid.end - grid.start)[None, :]
@@ -230,16 +237,21 @@ def dynamic_tables(geometry: MeshGeometry, grid: IntegrationGrid, mesh: MeshStif
     u = np.stack([grid.start, 0.5 * (grid.start + grid.end), grid.end], axis=-1)[None]
     A_s = values["short_period_error"][:, None, None]
     phase = 2.0 * np.pi * u + values["short_period_error_phase"][:, None, None]
+    sin_phase = np.sin(phase)
     w_m = 2.0 * np.pi * geometry.mesh_frequency
     ew = wear_error[:, idx]
-    ew_rate, ew_acc = _substep_derivatives(ew, h)
-    share = np.nan_to_num(mesh.load_share[:, idx, :])  # (n, n_sub, 3, 2)
-    phi = np.sum(share * grid.friction_sign[None, :, None, :], axis=-1)
+    ew_rate = _substep_rate(ew, h)
+    ew_acc = _substep_acceleration(ew, h)
+    # the friction share sum_p sign_p * share_p at the nodes of each sub-step (the nodes' shares, NaN where a pair is
+    # out of contact, are zeros there), the two pairs added as a sum over them would
+    share = np.nan_to_num(mesh.load_share)  # (n, n_nodes, 2)
+    sign = grid.friction_sign[None, :, None, :]  # (1, n_sub, 1, 2)
+    phi = share[:, idx, 0] * sign[..., 0] + share[:, idx, 1] * sign[..., 1]
     return DynamicTables(
         stiffness=k, stiffness_rate=k_rate, damping=c, damping_rate=c_rate,
-        error=A_s * np.sin(phase) + ew,
+        error=A_s * sin_phase + ew,
         error_rate=w_m * A_s * np.cos(phase) + ew_rate,
-        error_acceleration=-(w_m**2) * A_s * np.sin(phase) + ew_acc,
+        error_acceleration=-(w_m**2) * A_s * sin_phase + ew_acc,
         friction_share=phi,
         wear_error=ew, wear_error_rate=ew_rate, wear_error_acceleration=ew_acc,
     )
