@@ -62,7 +62,8 @@ def main() -> None:
         out = original(self, tables, rows, par, z0, first, n_tr, n_rec, contact_loss, keep_series, **kw)
         seconds = time.perf_counter() - t0
         periods = n_tr + n_rec - first
-        switches = float(np.mean(out[1][:, layout.CONTACT_SWITCHES])) / max(n_rec, 1) if contact_loss else 0.0
+        switches = (float(np.mean(out[1][:, layout.CONTACT_SWITCHES])) / max(n_rec, 1)
+                    if contact_loss and len(rows) else 0.0)
         log.append((_label(len(rows), periods, first, contact_loss, kw.get("force_stats")), len(rows), periods,
                     bool(contact_loss), seconds, switches))
         return out
@@ -88,8 +89,9 @@ def main() -> None:
     for k, (label, rows, periods, checks, _, switches) in enumerate(runs[0]):
         sec = statistics.median(r[k][4] for r in runs)
         total += sec
-        print(f"  {label:<28}{rows:8d}{periods:8d}{'yes' if checks else 'no':>7}{1e3 * sec:9.1f}"
-              f"{1e6 * sec / max(rows * periods, 1):18.2f}{1e3 * sec / n:9.3f}{sec / dyn:7.0%}")
+        per = f"{1e6 * sec / (rows * periods):18.2f}" if rows * periods else f"{'-':>18}"
+        print(f"  {label:<28}{rows:8d}{periods:8d}{'yes' if checks else 'no':>7}{1e3 * sec:9.1f}{per}"
+              f"{1e3 * sec / n:9.3f}{sec / dyn:7.0%}")
         if label.startswith("separating"):
             print(f"  {'':<28}{'':8}{'':8}{'':7}  {switches:.2f} contact switches per sample and record mesh period")
     print(f"  {'the rest (tables, lane blocks, solves)':<58}{1e3 * (dyn - total):9.1f}{'':18}"

@@ -55,8 +55,8 @@ class SurrogateChain(GearChainModel):
     def warm(self) -> None:
         """Nothing to compile."""
 
-    def compile_command(self) -> list[str] | None:
-        return None  # the surrogate uses no numba kernel: a cold cache must not start the chain's compile
+    def compile_commands(self) -> list[list[str]]:
+        return []  # the surrogate uses no numba kernel: a cold cache must not start the chain's compile
 
 
 def surrogate_for(study: object) -> SurrogateChain:

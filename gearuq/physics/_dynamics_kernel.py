@@ -250,8 +250,8 @@ def gather_lane_blocks(blocks: Array, samples: NDArray[np.int64]) -> Array:  # p
             source[to] = s // LANES
             lane[to] = s % LANES
         dst = out[b]
-        # row by row, the lanes innermost: each row of the block written whole, its lanes read from the one or two
-        # source blocks of neighbouring samples (a lane-by-lane copy strides the whole block on both sides)
+        # row by row, the lanes innermost: each row of the block written whole, its lanes read from the source blocks
+        # of its samples (one or two for consecutive samples; a lane-by-lane copy strides the whole block both sides)
         for r in range(width):
             for to in range(LANES):
                 dst[r * LANES + to] = blocks[source[to], r * LANES + lane[to]]

@@ -243,15 +243,15 @@ def compile_kernels(part: str = "all") -> None:
 
     ``part``: ``'dynamics'``, the dynamics kernel (about 19 s; one sample with contact loss, on the numpy contact
     solve) and its gather of lane blocks; ``'others'``, the contact solve and VMD (about 3.4 s); each with the types
-    of a chain evaluation. ``'all'``: one sample of the chain with contact loss and VMD. The study layer runs the
-    two parts in processes of their own while a cold run starts its workers (on two cores the others then cost no
-    wall time).
+    of a chain evaluation. ``'all'``: both, one after the other. The study layer runs the two parts in processes of
+    their own while a cold run starts its workers (on two cores the others then cost no wall time).
     """
     require_choice("part", part, KERNEL_PARTS + ("all",))
     config = preset("paper", contact_loss=True)
     one = {"torque": np.array([50.0])}
     if part == "all":
-        evaluate_chain(one, config, outputs=["vibration_max", "imf1_max"])
+        for each in KERNEL_PARTS:
+            compile_kernels(each)
     elif part == "dynamics":
         evaluate_chain(one, config, outputs=["vibration_max"], stiffness_backend="numpy")
         from ._dynamics_kernel import gather_lane_blocks  # used only for a subset of a batch's samples

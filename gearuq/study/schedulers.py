@@ -633,12 +633,14 @@ class Session:
         """Wait for the compiling processes, ``wait`` seconds in all; kill those still running then."""
         compilers, self._compilers = self._compilers, []
         deadline = time.perf_counter() + wait
-        for compiler in compilers:
-            try:  # a failure only means that the workers compile for themselves
-                compiler.wait(timeout=max(deadline - time.perf_counter(), 0.0))
-            except subprocess.TimeoutExpired:
-                pass
-            finally:
+        try:
+            for compiler in compilers:
+                try:  # a failure only means that the workers compile for themselves
+                    compiler.wait(timeout=max(deadline - time.perf_counter(), 0.0))
+                except subprocess.TimeoutExpired:
+                    pass
+        finally:  # every one, also when the wait is interrupted
+            for compiler in compilers:
                 if compiler.poll() is None:
                     compiler.kill()
                     compiler.wait()
