@@ -35,7 +35,7 @@ from gearuq.physics.chain import evaluate_chain  # noqa: E402
 from gearuq.physics.params import preset  # noqa: E402
 
 
-def _label(rows: int, periods: int, first: int, contact_loss: bool, force_stats: bool | None) -> str:
+def _label(periods: int, first: int, contact_loss: bool, force_stats: bool | None) -> str:
     if periods == 1 and not contact_loss:
         return "periodic orbit" if force_stats else "monodromy"
     if first == 0:
@@ -64,7 +64,7 @@ def main() -> None:
         periods = n_tr + n_rec - first
         switches = (float(np.mean(out[1][:, layout.CONTACT_SWITCHES])) / max(n_rec, 1)
                     if contact_loss and len(rows) else 0.0)
-        log.append((_label(len(rows), periods, first, contact_loss, kw.get("force_stats")), len(rows), periods,
+        log.append((_label(periods, first, contact_loss, kw.get("force_stats")), len(rows), periods,
                     bool(contact_loss), seconds, switches))
         return out
 

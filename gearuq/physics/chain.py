@@ -262,7 +262,6 @@ def compile_kernels(part: str = "all") -> None:
         geometry = mesh_geometry(config.pair)
         grid = integration_grid(geometry, s.steps_per_mesh)
         _mesh_stiffness(config, resolve_inputs(config, one), geometry, grid, "auto")
-        duration = geometry.hunting_meshes * s.record_hunting_periods / geometry.mesh_frequency
-        n_vmd = int(round(duration * s.vmd_sample_rate))
-        signal = np.sin(2.0 * np.pi * geometry.mesh_frequency / s.vmd_sample_rate * np.arange(n_vmd))[None, :]
-        imf_decomposition(signal, s, geometry.mesh_frequency, demeaned=False, reconstruct=1)
+        t = output_coords(config)["vmd_time"]  # the chain's VMD signal: its record at the VMD sample rate
+        imf_decomposition(np.sin(2.0 * np.pi * geometry.mesh_frequency * t)[None, :], s, geometry.mesh_frequency,
+                          demeaned=False, reconstruct=1)
