@@ -96,7 +96,7 @@ from ._dynamics_layout import (
     Y2,
     P,
 )
-from ._dynamics_scalar import force, force_rate, hermite_extrema, inline_jitable, mode_of, negative_fraction
+from ._dynamics_scalar import force, force_rate, inline_jitable, jitable, mode_of, negative_fraction
 
 Array = NDArray[np.float64]
 
@@ -211,6 +211,32 @@ def _step_ends(W: Array, l: int) -> tuple[float, ...]:
     delta_b', and the back-flank delta_b, delta_b' at the end."""
     return (W[_MODE * LANES + l], W[_D_A * LANES + l], W[_DD_A * LANES + l], W[_D_B * LANES + l],
             W[_DD_B * LANES + l], W[_DB_B * LANES + l], W[_DDB_B * LANES + l])
+
+
+@jitable
+def _lane_hermite_extrema(d0: float, v0: float, d1: float, v1: float, h: float) -> tuple[float, float]:
+    """:func:`hermite_extrema` without branches, for the lane loops (which a call or a branch keeps scalar): every
+    candidate computed and the right one selected, the same arithmetic, so the same values bit for bit."""
+    lo = d0 if d0 < d1 else d1
+    hi = d0 if d0 > d1 else d1
+    m0 = v0 * h
+    m1 = v1 * h
+    a = 2.0 * d0 + m0 - 2.0 * d1 + m1
+    b = -3.0 * d0 - 2.0 * m0 + 3.0 * d1 - m1
+    c = m0
+    A = 3.0 * a
+    B = 2.0 * b
+    disc = B * B - 4.0 * A * c
+    disc = 0.0 if disc < 0.0 else disc
+    sq = np.sqrt(disc)
+    q = -0.5 * (B + (sq if B >= 0.0 else -sq))
+    s1 = q / A
+    s2 = c / q if q != 0.0 else -1.0
+    s = s1 if ((s1 > 0.0) & (s1 < 1.0)) else s2
+    s = -c / B if abs(A) < 1e-300 else s
+    inside = (v0 * v1 < 0.0) & (s > 0.0) & (s < 1.0)
+    val = ((a * s + b) * s + c) * s + d0
+    return (val if (inside and val < lo) else lo), (val if (inside and val > hi) else hi)
 
 
 def kernel_cached() -> bool:
@@ -562,10 +588,10 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                         # left the piece by the end, or in between on the step's cubic interpolant (a contact or a
                         # flight shorter than the step)? Every candidate is computed and the piece's one selected:
                         # branches on the piece would keep the loop scalar
-                        lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+                        lo, hi = _lane_hermite_extrema(d_a, dd_a, d_b, dd_b, h)
                         db_a = d_a + (bl + ew0)
                         ddb_a = dd_a + ewd0
-                        lo_b, _ = hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
+                        lo_b, _ = _lane_hermite_extrema(db_a, ddb_a, db_b, ddb_b, h)
                         in_flight = (((hi > 0.0) & (d_a <= 0.0) & (d_b <= 0.0))
                                      | ((lo_b < 0.0) & (db_a >= 0.0) & (db_b >= 0.0)))
                         leaves = ((mode_of(d_b, dd_b, db_b, ddb_b, k, c) != mode) | ((mode == DRIVE) & (lo < 0.0))
@@ -577,7 +603,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                         ok = W[_LEAVES * LANES + l] == 0.0
                         # the statistics of the step: _dynamics_scalar.accumulate_piece written out for the lanes
                         # that stay in their piece (the others are accumulated by the refinement)
-                        lo, hi = hermite_extrema(d_a, dd_a, d_b, dd_b, h)
+                        lo, hi = _lane_hermite_extrema(d_a, dd_a, d_b, dd_b, h)
                         r = (_ST + DEFLECTION_MAX) * LANES + l
                         W[r] = hi if (ok and hi > W[r]) else W[r]
                         r = (_ST + DEFLECTION_MIN) * LANES + l
@@ -633,7 +659,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                         hh = h * h / 12.0
                         back = mode == BACK
                         free = mode == FREE
-                        lo, hi = hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
+                        lo, hi = _lane_hermite_extrema(F_a, Fd_a, F_b, Fd_b, h)
                         if free:
                             lo = 0.0
                             hi = 0.0
@@ -663,14 +689,14 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                         n_vp = W[(_T + VP) * LANES + l]
                         ok = W[_LEAVES * LANES + l] == 0.0
                         hh = h * h / 12.0
-                        lo, hi = hermite_extrema(y1, vy1, n_y1, n_vy1, h)
+                        lo, hi = _lane_hermite_extrema(y1, vy1, n_y1, n_vy1, h)
                         ay = hi if hi > -lo else -lo
                         r = (_ST + PINION_ABS_MAX) * LANES + l
                         W[r] = ay if (ok and ay > W[r]) else W[r]
                         r = (_ST + PINION_SQUARE_INTEGRAL) * LANES + l
                         W[r] = (W[r] + (0.5 * h * (y1 * y1 + n_y1 * n_y1)
                                          + hh * 2.0 * (y1 * vy1 - n_y1 * n_vy1)) if ok else W[r])
-                        lo, hi = hermite_extrema(p, vp, n_p, n_vp, h)
+                        lo, hi = _lane_hermite_extrema(p, vp, n_p, n_vp, h)
                         r = (_ST + TRANSMISSION_ERROR_MAX) * LANES + l
                         W[r] = hi if (ok and hi > W[r]) else W[r]
                         r = (_ST + TRANSMISSION_ERROR_MIN) * LANES + l

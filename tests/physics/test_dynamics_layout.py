@@ -90,3 +90,33 @@ def test_no_array_of_the_integrators_is_addressed_by_a_bare_number(module):
             assert not bad, f"{module}:{node.lineno}: {ast.unparse(node)}"
             checked.append(node)
     assert checked, "the check found no subscript to check"
+
+
+def test_the_lane_loops_extrema_are_the_scalar_ones_bit_for_bit():
+    """The kernel's lane loops find a step's extrema without branches (:func:`_lane_hermite_extrema`); they must be
+    those of the scalar :func:`hermite_extrema` exactly, over monotone steps, steps with an interior extremum, a
+    quadratic-free derivative (A = 0) and a double root."""
+    numba = pytest.importorskip("numba")
+    from gearuq.physics._dynamics_kernel import _lane_hermite_extrema
+    from gearuq.physics._dynamics_scalar import hermite_extrema
+
+    @numba.njit(error_model="numpy")
+    def both(d0, v0, d1, v1, h):  # type: ignore[no-untyped-def]
+        out = np.empty((d0.size, 4))
+        for i in range(d0.size):
+            out[i, 0], out[i, 1] = hermite_extrema(d0[i], v0[i], d1[i], v1[i], h)
+            out[i, 2], out[i, 3] = _lane_hermite_extrema(d0[i], v0[i], d1[i], v1[i], h)
+        return out
+
+    rng = np.random.default_rng(7)
+    n = 20000
+    d0, d1 = rng.normal(size=n), rng.normal(size=n)
+    v0, v1 = rng.normal(size=n) * 3.0, rng.normal(size=n) * 3.0
+    # a = 0 (the derivative's quadratic degenerates): m1 = 2 d1 - 2 d0 - m0; a double root: v0 = v1 = 0
+    d0[:50], d1[:50], v0[:50] = 0.0, 1.0, 1.0
+    v1[:50] = 2.0 * (d1[:50] - d0[:50]) - v0[:50]
+    v0[50:60] = v1[50:60] = 0.0
+    out = both(d0, v0, d1, v1, 1.0)
+    interior = (out[:, 0] < np.minimum(d0, d1)) | (out[:, 1] > np.maximum(d0, d1))
+    assert interior.sum() > n // 10  # many steps have an extremum inside
+    np.testing.assert_array_equal(out[:, 2:], out[:, :2])
