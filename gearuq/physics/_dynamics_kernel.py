@@ -63,6 +63,7 @@ from ._dynamics_layout import (
     N_RECORDS,
     N_STATE,
     N_STATS,
+    N_STEADY,
     N_TABLE_FIELDS,
     NEGATIVE_TIME,
     PINION_ABS_MAX,
@@ -75,6 +76,11 @@ from ._dynamics_layout import (
     STATIC_FORCE,
     STATS_MAXIMA,
     STATS_MINIMA,
+    STEADY_GEAR_IMAGINARY,
+    STEADY_GEAR_REAL,
+    STEADY_ORBIT,
+    STEADY_PINION_IMAGINARY,
+    STEADY_PINION_REAL,
     STIFFNESS,
     STIFFNESS_RATE,
     SUPPORT_DAMPING_GEAR,
@@ -289,13 +295,15 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     cos1: Array, sin2: Array, cos2: Array, h_sub: Array, phase_span: Array, record: NDArray[np.int64],
                     jump: NDArray[np.bool_], par: Array, z0: Array, first: int, n_tr: int, n_rec: int, M: int,
                     contact_loss: bool, keep_series: bool, lateral: bool, force_stats: bool, motion_stats: bool,
-                    out_rows: NDArray[np.int64], uniform: Array, stats: Array,
-                    z_end: Array) -> None:  # pragma: no cover - compiled, mirrored
+                    out_rows: NDArray[np.int64], uniform: Array, stats: Array, z_end: Array, node_states: Array,
+                    steady_lanes: Array, steady_rows: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
     """Arguments as :func:`gearuq.physics._dynamics_numpy.simulate_numpy`, with the number of samples ``n`` in
     place of ``tab``, and the tables and ``par`` also as lane blocks: ``tab_lanes`` (table blocks, 3 n_sub x
     N_TABLE_FIELDS x LANES) and ``par_lanes`` (blocks, N_PARAMETERS x LANES), both :func:`lane_blocks`; block b
     integrates samples b LANES ... with the tables of block ``table_block[b]`` (several blocks may share one: the
-    start states of the monodromy matrix). Fills ``uniform``, ``stats`` and ``z_end``.
+    start states of the monodromy matrix). Fills ``uniform``, ``stats`` and ``z_end`` (and ``node_states`` when it
+    has rows). ``steady_lanes``: the ``steady`` tables as lane blocks of the run's blocks (len(steady_rows) x
+    N_STEADY fields per node), or one empty row.
 
     Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane (each followed by a loop
     for the DOFs off the line of action, which runs over no lanes without ``lateral``), the next check for a
@@ -309,6 +317,13 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
     z2n = sin2.shape[0]
     nl = par_lanes.shape[1] // N_PARAMETERS  # == LANES, not a compile-time constant: loops vectorised, not unrolled
     n_lateral = nl if lateral else 0  # a loop of its own, not a branch in the lane loops (which stop vectorising)
+    record_nodes = node_states.shape[0] > 0
+    synthesize = steady_lanes.shape[1] > 0
+    # a synthesised step skips RK4 stages 2 to 4: their loops run over no lanes (a branch around them would do too,
+    # but so they stay as they are)
+    n_stages = 0 if synthesize else 2
+    n_rk = 0 if synthesize else nl
+    n_rk_lateral = 0 if synthesize else n_lateral
     w1 = par[0, PINION_ANGULAR_FREQUENCY]
     w2 = par[0, GEAR_ANGULAR_FREQUENCY]
     W = np.zeros(_ROWS * LANES)  # zeros: without ``lateral`` the x rows are never written, only copied
@@ -320,6 +335,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
     for b in range(par_lanes.shape[0]):
         tl = tab_lanes[table_block[b]]
         pl = par_lanes[b]
+        sl = steady_lanes[b if synthesize else 0]
         for l in range(LANES):
             i = min(b * LANES + l, n - 1)
             for m in range(N_STATE):
@@ -337,6 +353,13 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
             keep = period >= n_tr
             rec_base = (period - n_tr) * M
             check = contact_loss or keep
+            # e^(2 pi i r / z) of both shafts for this mesh period and the next (the end of its last sub-step)
+            turn1 = 2.0 * np.pi * r1 / z1n
+            turn2 = 2.0 * np.pi * r2 / z2n
+            next1 = 2.0 * np.pi * ((period + 1) % z1n) / z1n
+            next2 = 2.0 * np.pi * ((period + 1) % z2n) / z2n
+            now = (np.cos(turn1), np.sin(turn1), np.cos(turn2), np.sin(turn2))
+            after = (np.cos(next1), np.sin(next1), np.cos(next2), np.sin(next2))
             for j in range(n_sub):
                 h = h_sub[j]
                 q0 = 3 * j
@@ -348,6 +371,10 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                 # at the sub-step start (and the record), the first derivative and the state of stage 2
                 q = q0
                 S1, C1, S2, C2 = basis0
+                if record_nodes and period == first:
+                    for l in range(min(LANES, n - b * LANES)):
+                        for m in range(N_STATE):
+                            node_states[b * LANES + l, j, m] = W[(_Z + m) * LANES + l]
                 if contact_loss and jump[j]:
                     # the tables jump here (pairs in contact change): which piece? A loop of its own, for the two
                     # jumps of a mesh period: the branch in the stage loop below would stop it vectorising
@@ -416,7 +443,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     W[(_S + X2) * LANES + l] = x2 + f * vx2
                     W[(_S + VX1) * LANES + l] = vx1 + f * ax1
                     W[(_S + VX2) * LANES + l] = vx2 + f * ax2
-                for stage in range(2):
+                for stage in range(n_stages):
                     # RK4 stages 2 and 3 at the mid node: the derivative into the weighted sum, then the state
                     # of the next stage
                     q = q0 + 1
@@ -494,7 +521,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                 basis = basis2
                 weight = 1.0
                 S1, C1, S2, C2 = basis
-                for l in range(nl):
+                for l in range(n_rk):
                     kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
                     k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
                     sy1 = W[(_S + Y1) * LANES + l]
@@ -529,7 +556,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     W[(_T + VP) * LANES + l] = vp + h6 * kvp
                     W[_F_STAGE * LANES + l] = F
                 h6 = h / 6.0
-                for l in range(n_lateral):  # the DOFs off the line of action (no lanes without lateral)
+                for l in range(n_rk_lateral):  # the DOFs off the line of action (no lanes without lateral)
                     kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
                     phi = tl[(q * N_TABLE_FIELDS + FRICTION_SHARE) * LANES + l]
                     F = W[_F_STAGE * LANES + l]
@@ -550,6 +577,20 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     W[(_T + X2) * LANES + l] = x2 + h6 * kx2
                     W[(_T + VX1) * LANES + l] = vx1 + h6 * kvx1
                     W[(_T + VX2) * LANES + l] = vx2 + h6 * kvx2
+                if synthesize:
+                    # the step's end state from the steady orbit: node j + 1, or node 0 of the next mesh period
+                    node = j + 1 if j + 1 < n_sub else 0
+                    rc1, rs1, rc2, rs2 = now if j + 1 < n_sub else after
+                    for k in range(steady_rows.shape[0]):
+                        m = steady_rows[k]
+                        base = (node * steady_rows.shape[0] + k) * N_STEADY * LANES
+                        for l in range(nl):
+                            o = base + l
+                            W[(_T + m) * LANES + l] = (sl[o + STEADY_ORBIT * LANES]
+                                                       + rc1 * sl[o + STEADY_PINION_REAL * LANES]
+                                                       - rs1 * sl[o + STEADY_PINION_IMAGINARY * LANES]
+                                                       + rc2 * sl[o + STEADY_GEAR_REAL * LANES]
+                                                       - rs2 * sl[o + STEADY_GEAR_IMAGINARY * LANES])
                 if keep and record[j] >= 0:
                     col = rec_base + record[j]
                     for l in range(LANES):

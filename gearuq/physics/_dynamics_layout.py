@@ -153,6 +153,18 @@ RECORD_DEFLECTION = RECORDS.index("deflection")
 RECORD_MESH_FORCE = RECORDS.index("mesh_force")
 RECORD_PINION_DISPLACEMENT = RECORDS.index("pinion_displacement")
 
+#: Parts of a steady orbit on the linear mesh (last axis of the ``steady`` tables, per state and sub-step node):
+#: the state at node s of mesh period r is orbit(s) + Re(e^(2 pi i r / z1) u1(s)) + Re(e^(2 pi i r / z2) u2(s)),
+#: with the mesh-periodic orbit and the long-period errors' responses u1, u2 of both shafts, all mesh-periodic
+#: (see :func:`gearuq.physics.dynamics._steady_orbit`).
+STEADY: tuple[str, ...] = ("orbit", "pinion_real", "pinion_imaginary", "gear_real", "gear_imaginary")
+N_STEADY = len(STEADY)
+STEADY_ORBIT = STEADY.index("orbit")
+STEADY_PINION_REAL = STEADY.index("pinion_real")
+STEADY_PINION_IMAGINARY = STEADY.index("pinion_imaginary")
+STEADY_GEAR_REAL = STEADY.index("gear_real")
+STEADY_GEAR_IMAGINARY = STEADY.index("gear_imaginary")
+
 #: Pieces of the mesh force law. LINEAR: the paper's mesh, F = k delta + c delta' of any sign. With
 #: contact loss: DRIVE (F = k delta + c delta' > 0 and delta > 0), BACK (back-flank contact, F < 0 and
 #: delta < -(backlash + e_w)) and FREE (no force).

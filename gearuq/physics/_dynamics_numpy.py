@@ -49,6 +49,7 @@ from ._dynamics_layout import (
     LONG_SIN_PINION,
     N_STATE,
     N_STATS,
+    N_STEADY,
     NEGATIVE_TIME,
     PINION_ABS_MAX,
     PINION_ANGULAR_FREQUENCY,
@@ -60,6 +61,11 @@ from ._dynamics_layout import (
     STATIC_FORCE,
     STATS_MAXIMA,
     STATS_MINIMA,
+    STEADY_GEAR_IMAGINARY,
+    STEADY_GEAR_REAL,
+    STEADY_ORBIT,
+    STEADY_PINION_IMAGINARY,
+    STEADY_PINION_REAL,
     STIFFNESS,
     STIFFNESS_RATE,
     SUPPORT_DAMPING_GEAR,
@@ -181,7 +187,7 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
                    record: NDArray[np.int64], jump: NDArray[np.bool_], par: Array, z0: Array, first: int,
                    n_tr: int, n_rec: int, M: int, contact_loss: bool, keep_series: bool, lateral: bool,
                    force_stats: bool, motion_stats: bool, out_rows: NDArray[np.int64], uniform: Array, stats: Array,
-                   z_end: Array) -> None:
+                   z_end: Array, node_states: Array, steady: Array, steady_rows: NDArray[np.int64]) -> None:
     """Integrate every sample from mesh period ``first`` (z0 the state at its start) to ``n_tr + n_rec``; fill
     rows ``out_rows`` (n,) of ``uniform`` (3 or 1, n_out, n_rec M), ``stats`` (n, N_STATS) and the end state
     ``z_end`` (n, N_STATE) in place (the record goes straight to the caller's rows: a copy of it costs as much as a
@@ -196,6 +202,12 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
     ``h_sub``, ``phase_span``, ``record``, ``jump`` (n_sub,): duration [s], span of the mesh phase,
     index of the uniform node at the start (or -1) and whether the tables jump at the start of each
     sub-step; ``par`` (n, N_PARAMETERS); ``z0`` (n, N_STATE) the initial state.
+
+    ``node_states`` (n, n_sub, N_STATE), when it has rows: filled with the state at the start of each sub-step of
+    mesh period ``first``. ``steady`` (n, n_sub, len(steady_rows) x N_STEADY), when its last axis is not empty: the
+    steady orbit of each sample on the linear mesh (:data:`._dynamics_layout.STEADY`, row-major) of the state rows
+    ``steady_rows``, from which every sub-step's end state is synthesised instead of integrated (RK4 stages 2 to 4
+    skipped; the linear law only; the other rows keep their start values).
     """
     n = tab.shape[0]
     z = np.ascontiguousarray(z0.T)  # (N_STATE, n)
@@ -241,11 +253,27 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
         return _force_rate(mode, row[:, STIFFNESS], row[:, STIFFNESS_RATE], row[:, DAMPING], row[:, DAMPING_RATE],
                            d, dd, ddd, db, ddb, ddd + row[:, WEAR_ERROR_ACCELERATION])
 
+    synthesize = steady.shape[-1] > 0
+    orbit = steady.reshape(steady.shape[0], steady.shape[1], steady_rows.size, N_STEADY) if synthesize else steady
+
+    def steady_state(period: int, node: int) -> Array:
+        """The state (N_STATE, n) at ``node`` of mesh period ``period`` on the steady orbit."""
+        turn1 = 2.0 * np.pi * (period % sin1.shape[0]) / sin1.shape[0]
+        turn2 = 2.0 * np.pi * (period % sin2.shape[0]) / sin2.shape[0]
+        o = orbit[:, node].T  # (N_STEADY, rows, n)
+        out = z.copy()
+        out[steady_rows] = (o[STEADY_ORBIT] + np.cos(turn1) * o[STEADY_PINION_REAL]
+                            - np.sin(turn1) * o[STEADY_PINION_IMAGINARY] + np.cos(turn2) * o[STEADY_GEAR_REAL]
+                            - np.sin(turn2) * o[STEADY_GEAR_IMAGINARY])
+        return out
+
     for period in range(first, n_tr + n_rec):
         r1, r2 = period % sin1.shape[0], period % sin2.shape[0]
         keep = period >= n_tr
         for j, h in enumerate(h_sub):
             q0 = 3 * j
+            if node_states.shape[0] and period == first:
+                node_states[:, j] = z.T
             leaves = np.zeros(n, dtype=bool)
             row = tab[:, q0]
             el, eld, eldd = long_period(q0, r1, r2)
@@ -263,19 +291,23 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
                 if keep_series:
                     uniform[RECORD_MESH_FORCE, out_rows, col] = F_a
                     uniform[RECORD_PINION_DISPLACEMENT, out_rows, col] = z[Y1]
-            stages = []
-            zs, ks = z, f1
-            for stage, (node, f) in enumerate(((1, 0.5 * h), (1, 0.5 * h), (2, h))):
-                q = q0 + node
-                row = tab[:, q]
-                if stage != 1:  # stages 2 and 3 share the mid node
-                    el, eld, eldd = long_period(q, r1, r2)
-                zs = z + f * ks
-                d, dd, db, ddb = deflections(zs, row, el, eld)
-                ks = derivative(zs, row, _force(mode, row[:, STIFFNESS], row[:, DAMPING], d, dd, db, ddb))
-                stages.append(ks)
-            f2, f3, f4 = stages
-            z_new = z + (h / 6.0) * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
+            if synthesize:  # the end node's long-period values, as the stages leave them
+                el, eld, eldd = long_period(q0 + 2, r1, r2)
+                z_new = steady_state(period, j + 1) if j + 1 < h_sub.size else steady_state(period + 1, 0)
+            else:
+                stages = []
+                zs, ks = z, f1
+                for stage, (node, f) in enumerate(((1, 0.5 * h), (1, 0.5 * h), (2, h))):
+                    q = q0 + node
+                    row = tab[:, q]
+                    if stage != 1:  # stages 2 and 3 share the mid node
+                        el, eld, eldd = long_period(q, r1, r2)
+                    zs = z + f * ks
+                    d, dd, db, ddb = deflections(zs, row, el, eld)
+                    ks = derivative(zs, row, _force(mode, row[:, STIFFNESS], row[:, DAMPING], d, dd, db, ddb))
+                    stages.append(ks)
+                f2, f3, f4 = stages
+                z_new = z + (h / 6.0) * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
             if not (contact_loss or keep):
                 z = z_new
                 continue

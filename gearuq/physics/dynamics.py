@@ -38,7 +38,10 @@ interpolated quadratically inside a sub-step where an event splits it); the
 long-period errors use exact sines. The record starts after ``transient_meshes``
 periods: in the linear mesh's exact periodic steady state (:func:`_periodic_state`)
 for a sample that keeps contact, else after integrating them from static
-equilibrium with the mean stiffness (``initial_state`` of :func:`simulate`).
+equilibrium with the mean stiffness (``initial_state`` of :func:`simulate`). The
+record of a sample that keeps clear of the flank's edge is not stepped: it is
+synthesised from the steady orbit over one mesh period (:func:`_steady_orbit`),
+the same to rounding.
 """
 
 from __future__ import annotations
@@ -344,7 +347,10 @@ class _Integrator:
     of some of the batch's samples, and ``run(tables, rows, par, z0, first, n_tr, n_rec, contact_loss, keep_series)``
     integrates mesh periods ``first`` .. ``n_tr + n_rec`` of one start state per row of ``z0``, with the tables of
     sample ``rows[i]`` of that layout and parameter row ``par[i]``. It returns the record (``into=(uniform,
-    out_rows)``: written into those rows of ``uniform`` and returned), the statistics and the end states. For the
+    out_rows)``: written into those rows of ``uniform`` and returned), the statistics and the end states.
+    ``node_states`` (rows, n_sub, N_STATE) is filled with the states at the sub-step starts of mesh period
+    ``first``; ``steady`` (:func:`_steady_orbit`'s fields, one row per run row, and the state rows they fill)
+    synthesises the steps on the linear mesh instead of integrating them. For the
     kernel, rows must come in blocks of LANES that each repeat a block of the layout's samples (``_replicated``):
     the tables are then shared by the blocks, not copied."""
 
@@ -368,6 +374,7 @@ class _Integrator:
                 self.integrate, self.lane_blocks, self.lanes = simulate_kernel, lane_blocks, LANES
                 self.gather = gather_lane_blocks
         self._every: NDArray[np.float64] | None = None
+        self.n_sub = int(grid_args[4].shape[0])  # the sub-steps of a mesh period (h_sub's length)
 
     def tables(self, samples: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
         """The tables of ``samples`` (all, in order, when None): lane blocks for the kernel (those of a subset
@@ -388,7 +395,9 @@ class _Integrator:
     def run(self, tables: NDArray[np.float64], rows: NDArray[np.int64], par: NDArray[np.float64],
             z0: NDArray[np.float64], first: int, n_tr: int, n_rec: int, contact_loss: bool, keep_series: bool, *,
             force_stats: bool | None = None,
-            into: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None) -> tuple[
+            into: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
+            node_states: NDArray[np.float64] | None = None,
+            steady: tuple[list[NDArray[np.float64]], NDArray[np.int64]] | None = None) -> tuple[
                 NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         n = rows.size
         if into is None:
@@ -399,15 +408,19 @@ class _Integrator:
         z_end = np.empty((n, layout.N_STATE))
         if n == 0:
             return uniform, stats, z_end
+        nodes = np.empty((0, 1, layout.N_STATE)) if node_states is None else node_states
         if self.lane_blocks is not None:
             tables_in: tuple[Any, ...] = (n, tables, np.ascontiguousarray(rows[::self.lanes] // self.lanes),
                                           self.lane_blocks([column[:, None] for column in par.T]))
+            orbit = np.zeros((1, 0)) if steady is None else self.lane_blocks(steady[0])
         else:
             tables_in = (tables[rows],)
+            orbit = np.zeros((1, 1, 0)) if steady is None else np.stack(steady[0], axis=-1)
+        steady_rows = np.zeros(0, dtype=np.int64) if steady is None else np.ascontiguousarray(steady[1], dtype=np.int64)
         self.integrate(*tables_in, *self.grid_args, np.ascontiguousarray(par), np.ascontiguousarray(z0), int(first),
                        int(n_tr), int(n_rec), self.M, bool(contact_loss), bool(keep_series), self.lateral,
                        self.force_stats if force_stats is None else force_stats, self.motion_stats, out_rows, uniform,
-                       stats, z_end)
+                       stats, z_end, nodes, orbit, steady_rows)
         return uniform, stats, z_end
 
 
@@ -433,6 +446,12 @@ _MARGINAL = 1e-6
 #: record is integrated with the linear law (no checks for a switch of the contact-loss law).
 _CLEARANCE = 0.01
 _LONG_PERIOD = [layout.LONG_SIN_PINION, layout.LONG_COS_PINION, layout.LONG_SIN_GEAR, layout.LONG_COS_GEAR]
+#: The long-period errors' responses are found as differences of one-period runs with and without them, with the
+#: errors scaled by this power of two (exact, and undone exactly): the difference is then far larger than the
+#: rounding of the states, so the response has its own relative precision. Unscaled, the states' rounding (of the
+#: size of the static deflection) would be a fixed pattern of every mesh period of a synthesised record, at the
+#: sidebands' very frequencies (a 1-ulp change of the torque moved sidebands by 5e-10, against 1e-10 stepped).
+_LONG_PERIOD_GAIN = 2.0 ** 20
 
 
 def _solve_shifted(phi: NDArray[Any], shift: complex, rhs: NDArray[Any]) -> NDArray[np.complex128]:
@@ -465,11 +484,13 @@ def _lateral_radius(par: NDArray[np.float64], mesh_period: float) -> NDArray[np.
 
 def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np.float64],
                     z_static: NDArray[np.float64], teeth: tuple[int, int],
-                    record_start: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+                    record_start: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
+                                                NDArray[np.complex128]]:
     """The linear mesh's exact steady state of the RK4 scheme (n, N_STATE): at the start of a mesh period without
-    the long-period errors, and with them at the start of mesh period ``record_start``; and whether each sample has
+    the long-period errors, and with them at the start of mesh period ``record_start``; whether each sample has
     one that its motion tends to (the spectral radius of the line of action's monodromy matrix below 1: an
-    undamped or parametrically unstable mesh has no such state, and starts static).
+    undamped or parametrically unstable mesh has no such state, and starts static); and the amplitudes c(0) of
+    the long-period errors' responses of both shafts (n, 2, N_STATE), zero for the samples without one.
 
     Every input but the long-period errors is periodic in the mesh phase, so one mesh period of the scheme is an
     affine map z -> Phi z + r. Its fixed point follows from one mesh period integrated from the static start z_s
@@ -498,7 +519,7 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     for c, values in enumerate(((a1, b1, zero, zero), (b1, -a1, zero, zero), (zero, zero, a2, b2),
                                 (zero, zero, b2, -a2))):
         mine = copy == 1 + k + c
-        long_period[mine] = np.stack(values, axis=1)[mine]
+        long_period[mine] = _LONG_PERIOD_GAIN * np.stack(values, axis=1)[mine]
     p = par[rows].copy()
     p[:, _LONG_PERIOD] = long_period
     _, _, ends = run.run(tables, rows, p, z0, 0, 1, 0, False, False, force_stats=False)
@@ -518,11 +539,79 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     z_mesh = z_static.copy()
     z_mesh[a[:, None], states[None, :]] += _solve_shifted(phi, 1.0, end[:, 0] - z_static[a][:, states]).real
     z_record = z_mesh.copy()
+    amplitudes = np.zeros((n, 2, layout.N_STATE), dtype=complex)
     for c, z in enumerate(teeth):
-        r = (end[:, 1 + k + 2 * c] - end[:, 0]) + 1j * (end[:, 2 + k + 2 * c] - end[:, 0])
+        r = ((end[:, 1 + k + 2 * c] - end[:, 0]) + 1j * (end[:, 2 + k + 2 * c] - end[:, 0])) / _LONG_PERIOD_GAIN
         amplitude = _solve_shifted(phi, np.exp(2j * math.pi / z), r)
+        amplitudes[a[:, None], c, states[None, :]] = amplitude
         z_record[a[:, None], states[None, :]] += (np.exp(2j * math.pi * (record_start % z) / z) * amplitude).real
-    return z_mesh, z_record, attracting
+    return z_mesh, z_record, attracting, amplitudes
+
+
+def _deflection_coordinates(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """States (..., N_STATE) with p + y1 - y2 and its rate in the p and vp rows and the y rows zero: the same mesh
+    deflection and force, in the two rows that a record of the deflection alone needs."""
+    out = z.copy()
+    out[..., layout.P] = z[..., layout.P] + z[..., layout.Y1] - z[..., layout.Y2]
+    out[..., layout.VP] = z[..., layout.VP] + z[..., layout.VY1] - z[..., layout.VY2]
+    out[..., _PINION_GEAR_ROWS] = 0.0
+    return out
+
+
+#: The state rows a steady record synthesises for the deflection alone, and those it leaves at zero then.
+_DEFLECTION_ROWS = np.array([layout.P, layout.VP])
+_PINION_GEAR_ROWS = np.array([layout.Y1, layout.Y2, layout.VY1, layout.VY2])
+
+
+def _steady_orbit(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np.float64],
+                  z_mesh: NDArray[np.float64], amplitudes: NDArray[np.complex128],
+                  deflection_only: bool) -> tuple[list[NDArray[np.float64]], NDArray[np.int64]]:
+    """The steady orbit of some samples on the linear mesh, at the start of every sub-step of one mesh period:
+    the fields (n, n_sub) of :data:`._dynamics_layout.STEADY` for each state row it fills, row-major, and those
+    rows (``tables`` the run's layout of those samples; ``par``, ``z_mesh`` and ``amplitudes`` from
+    :func:`_periodic_state`, theirs). ``deflection_only``: in :func:`_deflection_coordinates`, two rows (the
+    record's start state must then be in them too); else every state of the line of action (and off it when
+    integrated).
+
+    The scheme is linear on the linear mesh, and every input but the long-period errors is mesh-periodic. So the
+    state at node s of mesh period r in the steady state is orbit(s) + Re(e^(2 pi i r / z1) u1(s)) +
+    Re(e^(2 pi i r / z2) u2(s)): orbit is one mesh period from the periodic state without the long-period errors,
+    and Re u (Im u) one mesh period from it plus Re c(0) (Im c(0)) with a shaft's error (its quadrature), less
+    the orbit (both scaled by :data:`_LONG_PERIOD_GAIN`). Five one-period runs give the whole record, which then
+    costs the statistics' arithmetic and no RK4 stages: the same record as stepping 120 mesh periods, to rounding
+    (Farkas, Periodic Motions, 1994, ch. 2).
+    """
+    n = z_mesh.shape[0]
+    rows, copy = _replicated(n, layout.N_STEADY, run.lanes)
+    z0 = z_mesh[rows].copy()
+    a1, b1, a2, b2 = (par[rows, m] for m in _LONG_PERIOD)
+    zero = np.zeros(rows.size)
+    long_period = np.zeros((rows.size, 4))
+    for part, shaft, imaginary, values in (
+            (layout.STEADY_PINION_REAL, 0, False, (a1, b1, zero, zero)),
+            (layout.STEADY_PINION_IMAGINARY, 0, True, (b1, -a1, zero, zero)),
+            (layout.STEADY_GEAR_REAL, 1, False, (zero, zero, a2, b2)),
+            (layout.STEADY_GEAR_IMAGINARY, 1, True, (zero, zero, b2, -a2))):
+        mine = copy == part
+        c = amplitudes[rows[mine], shaft]
+        z0[mine] += _LONG_PERIOD_GAIN * (c.imag if imaginary else c.real)
+        long_period[mine] = _LONG_PERIOD_GAIN * np.stack(values, axis=1)[mine]
+    p = par[rows].copy()
+    p[:, _LONG_PERIOD] = long_period
+    nodes = np.empty((rows.size, run.n_sub, layout.N_STATE))
+    run.run(tables, rows, p, z0, 0, 1, 0, False, False, force_stats=False, node_states=nodes)
+    parts = np.empty((n, layout.N_STEADY, run.n_sub, layout.N_STATE))
+    parts[rows, copy] = nodes  # the padded lanes repeat the last sample, with the same values
+    if deflection_only:
+        parts = _deflection_coordinates(parts)
+        fill = _DEFLECTION_ROWS
+    else:
+        fill = np.asarray(_LINE_OF_ACTION + (_OFF_THE_LINE if run.lateral else ()))
+    orbit = parts[:, layout.STEADY_ORBIT].copy()
+    parts -= orbit[:, None]
+    parts /= _LONG_PERIOD_GAIN
+    parts[:, layout.STEADY_ORBIT] = orbit
+    return [parts[:, c, :, m] for m in fill for c in range(layout.N_STEADY)], fill
 
 
 def _batch_integrator(geometry: MeshGeometry, grid: IntegrationGrid, tables: DynamicTables,
@@ -562,6 +651,7 @@ def simulate(
     statistics: Collection[str] | None = None,
     backend: str = "auto",
     initial_state: str = "periodic",
+    steady_record: bool = True,
 ) -> DynamicResponse:
     """Integrate the dynamic model for a batch of samples and record the kept window.
 
@@ -591,6 +681,11 @@ def simulate(
         included), which removes the transient's cost and its residual; the others (their periodic orbit
         leaves the flank, their record switches the force law, or they have no attracting periodic state)
         start static, as above. The record is the same window of time either way.
+    steady_record : bool
+        With the periodic start, the record of a sample that keeps clear of the flank's edge (the linear law
+        throughout) is synthesised from its steady orbit over one mesh period (:func:`_steady_orbit`) instead of
+        integrated step by step: the same record and statistics to rounding, for about half the cost. False
+        integrates it (a cross-check).
     """
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend must be one of 'auto', 'numba', 'numpy'; got {backend!r}")
@@ -613,8 +708,8 @@ def simulate(
     static = everyone
     if initial_state == "periodic":
         batch = run.tables()
-        z_mesh, z_record, attracting = _periodic_state(run, batch, par, z_static,
-                                                       (geometry.pinion.teeth, geometry.gear.teeth), transient_meshes)
+        z_mesh, z_record, attracting, amplitudes = _periodic_state(
+            run, batch, par, z_static, (geometry.pinion.teeth, geometry.gear.teeth), transient_meshes)
         lasting = clear = np.flatnonzero(attracting)
         if contact_loss:  # the samples whose mesh-periodic orbit (linear mesh) keeps a positive deflection
             quiet = par.copy()
@@ -630,8 +725,16 @@ def simulate(
         # each run writes its records straight into the samples' rows of ``uniform``; a sample that a later run
         # takes over (it came near the edge, or switched the law) is written again there, and the static run is last
         if clear.size:
-            st = run.run(run.tables(clear), np.arange(clear.size), par[clear], z_record[clear], transient_meshes,
-                         transient_meshes, record_meshes, False, keep_series, into=(uniform, clear))[1]
+            clear_tables = run.tables(clear)
+            start = z_record[clear]
+            steady = None
+            if steady_record:  # the deflection alone needs two rows of the state (a fifth of the table)
+                deflection_only = groups == {"deflection"} and not keep_series
+                steady = _steady_orbit(run, clear_tables, par[clear], z_mesh[clear], amplitudes[clear],
+                                       deflection_only)
+                start = _deflection_coordinates(start) if deflection_only else start
+            st = run.run(clear_tables, np.arange(clear.size), par[clear], start, transient_meshes, transient_meshes,
+                         record_meshes, False, keep_series, into=(uniform, clear), steady=steady)[1]
             inside = np.ones(clear.size, dtype=bool)
             if contact_loss:  # a sample that came near the edge after all is integrated with the checks below
                 inside = st[:, layout.DEFLECTION_MIN] > 0.5 * _CLEARANCE * st[:, layout.DEFLECTION_MAX]

@@ -18,7 +18,7 @@ same arithmetic), not with the stored values.
 Each case also stores ``ulp_sensitivity``: per output and sample, the largest relative change of its elements
 when the torque moves by 1 ulp (numpy path). The test holds a sample to 1e-9, or to 30 times that when larger:
 the compiled contact solve agrees with numpy's to rounding, not to the bit (numpy's SIMD exp, expm1 and log1p
-differ from libm in the last bit), and one sideband of a separating sample moves by 3.6e-9 under 1 ulp.
+differ from libm in the last bit), and one sideband of a separating sample moves by 1.8e-9 under 1 ulp.
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
 """6-DOF dynamics (spec 6; spec 9 check 8): solver accuracy, natural frequencies, contact loss, regressions."""
 
+import functools
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -213,7 +215,7 @@ def test_the_periodic_state_returns_to_itself_over_a_hunting_period():
     run, par, z_static = dynamics._batch_integrator(geometry, grid, tables, params, "auto", lateral=True)
     n_tr = CFG.settings.transient_meshes
     teeth = (geometry.pinion.teeth, geometry.gear.teeth)
-    _, start, attracting = dynamics._periodic_state(run, run.tables(), par, z_static, teeth, n_tr)
+    _, start, attracting, _ = dynamics._periodic_state(run, run.tables(), par, z_static, teeth, n_tr)
     assert attracting.all()
     _, _, end = run.run(run.tables(), np.arange(20), par, start, n_tr, n_tr, geometry.hunting_meshes, False, False)
     size = np.max(np.abs(start), axis=0)
@@ -223,6 +225,7 @@ def test_the_periodic_state_returns_to_itself_over_a_hunting_period():
 def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(monkeypatch):
     """A sample whose periodic orbit keeps its deflection and force above 1 % of their maxima is recorded with the
     linear law (the drive flank's, without the checks for a switch): every output the same as with the checks."""
+    import gearuq.physics.chain as chain
     import gearuq.physics.dynamics as dynamics
 
     rng = np.random.default_rng(3)
@@ -237,6 +240,8 @@ def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(mon
         return run(self, *args, **kwargs)
 
     monkeypatch.setattr(dynamics._Integrator, "run", spy)
+    # both records integrated step by step (the steady record would differ from the checked one by rounding)
+    monkeypatch.setattr(chain, "simulate", functools.partial(simulate, steady_record=False))
     fast = evaluate_chain(inputs, cfg, series=("time",))
     records = calls[2:]  # after the monodromy and the orbit
     assert records[0][1] is False and records[0][0] >= 12  # most skip the checks
@@ -244,6 +249,55 @@ def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(mon
     checked = evaluate_chain(inputs, cfg, series=("time",))
     for name in fast.outputs:
         assert np.array_equal(fast[name], checked[name], equal_nan=True), name
+
+
+@pytest.mark.parametrize(("contact_loss", "outputs", "backend", "n"), [
+    (True, ["vibration_max", "vibration_rms", "contact_loss_fraction"], "numba", 48),  # the deflection's two rows
+    (True, ["deflection", "mesh_force_max", "pinion_displacement_rms", "pinion_displacement_x_rms",
+            "transmission_error_pp"], "numba", 48),  # every state, the series and every group
+    (False, ["deflection", "vibration_max", "mesh_force_rms", "kurtosis"], "numba", 48),
+    (False, ["vibration_max", "vibration_rms", "kurtosis"], "numpy", 3),
+    (False, ["deflection", "mesh_force_max", "pinion_displacement_x_rms", "transmission_error_pp"], "numpy", 3),
+])
+def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, outputs, backend, n, monkeypatch):
+    """A sample clear of the flank's edge has its record synthesised from its steady orbit over one mesh period
+    (five one-period runs) instead of 120 integrated mesh periods: every statistic and the record itself agree with
+    the integrated ones to rounding, for the deflection alone (two state rows) and with every state."""
+    import gearuq.physics.chain as chain
+    import gearuq.physics.dynamics as dynamics
+
+    rng = np.random.default_rng(11)
+    inputs = {"D": rng.uniform(1.40, 1.60, n), "G": np.exp(rng.uniform(np.log(3e-12), np.log(1.1e-11), n)),
+              "torque": rng.uniform(35.0, 65.0, n), "meshing_count": rng.uniform(0.5e8, 1.5e8, n)}
+    cfg = preset("paper", contact_loss=contact_loss)
+    responses, synthesised = {}, []
+    run = dynamics._Integrator.run
+
+    def spy(self, *args, **kwargs):
+        if kwargs.get("steady") is not None:
+            synthesised.append(args[1].size)
+        return run(self, *args, **kwargs)
+
+    monkeypatch.setattr(dynamics._Integrator, "run", spy)
+    for steady in (True, False):
+        def keep(*args, steady=steady, **kwargs):
+            responses[steady] = simulate(*args, steady_record=steady, **kwargs)
+            return responses[steady]
+        monkeypatch.setattr(chain, "simulate", keep)
+        evaluate_chain(inputs, cfg, outputs=outputs, backend=backend)
+    assert len(synthesised) == 1 and synthesised[0] >= n // 2  # most samples had their record synthesised
+    a, b = responses[True], responses[False]
+    for name in a.stats:
+        x, y = a.stats[name], b.stats[name]
+        assert np.array_equal(np.isnan(x), np.isnan(y)), name
+        scale = np.nanmax(np.abs(y)) if np.any(np.isfinite(y)) else 1.0
+        assert np.nanmax(np.abs(x - y), initial=0.0) <= 1e-11 * max(scale, 1e-300), name
+        assert not np.array_equal(x, y) or name in ("contact_switches", "back_contact_time", "negative_time") \
+            or np.all(np.isnan(x))  # the two routes really differ, by rounding
+    for series in ("deflection", "mesh_force", "pinion_displacement"):
+        x, y = getattr(a, series), getattr(b, series)
+        if y is not None:
+            assert np.max(np.abs(x - y)) <= 1e-11 * np.max(np.abs(y)), series
 
 
 @pytest.mark.slow

@@ -19,6 +19,7 @@ LAYOUTS = {
     "PARAMETERS": ("N_PARAMETERS", [n.upper() for n in layout.PARAMETERS]),
     "STATE": ("N_STATE", [n.upper() for n in layout.STATE]),
     "RECORDS": ("N_RECORDS", ["RECORD_" + n.upper() for n in layout.RECORDS]),
+    "STEADY": ("N_STEADY", ["STEADY_" + n.upper() for n in layout.STEADY]),
 }
 
 
@@ -28,7 +29,8 @@ def test_each_name_has_its_own_index_and_the_indices_cover_the_layout(names):
     entries = getattr(layout, names)
     indices = [getattr(layout, c) for c in constants]
     assert sorted(indices) == list(range(getattr(layout, size)))
-    assert [entries[i].upper() for i in indices] == [c.removeprefix("RECORD_") for c in constants]
+    assert [entries[i].upper() for i in indices] == [c.removeprefix("RECORD_").removeprefix("STEADY_")
+                                                     for c in constants]
 
 
 def test_the_layouts_are_those_of_the_dataclasses():

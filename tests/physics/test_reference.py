@@ -73,7 +73,7 @@ def test_default_chain_matches_the_numpy_reference_to_its_rounding(case):
 
 def test_only_ill_conditioned_samples_get_a_wider_tolerance():
     """Outside the chaotic sample, one sample of one output has a 1-ulp sensitivity above 1e-10 (a sideband of a
-    separating sample: 3.6e-9), so 1e-9 holds for everything else; the chaotic one moves by per cent."""
+    separating sample: 1.8e-9), so 1e-9 holds for everything else; the chaotic one moves by per cent."""
     wide = [(c["name"], name, i) for c in DATA for name in c["outputs"]
             for i, v in enumerate(c["ulp_sensitivity"][name]) if v > 1e-10 and i not in c.get("chaotic", [])]
     assert wide == [("contact_loss_separating", "sideband_amplitude", 4)]
