@@ -3,10 +3,11 @@
 Run: python benchmarks/dynamics_split.py [--samples 256] [--repeats 3] [--seed 3]
 
 For the main study's model (preset 'paper' with contact loss) and samples over its ranges, in one
-process with warm caches, :func:`gearuq.physics.dynamics.simulate` integrates a chunk in up to five
+process with warm caches, :func:`gearuq.physics.dynamics.simulate` integrates a chunk in up to six
 runs of the compiled kernel: the monodromy matrices of the periodic start (11 start states per
-sample, one mesh period), the mesh-periodic orbit (one period), the record of the samples that
-keep clear of the flank's edge (no checks for a switch of the force law), the record of those near
+sample, one mesh period), the mesh-periodic orbit (one period), the steady orbits of the samples that
+keep clear of the flank's edge (5 one-period runs each) and their record synthesised from them (no
+RK4 stages, no checks for a switch of the force law), the record of those near
 it (with the checks), and the transient and record of the samples that separate, from static
 equilibrium (with the checks and the refinement of every sub-step that switches the law). The
 script prints, per run (median over ``--repeats`` evaluations of the same chunk): its samples, mesh
@@ -35,7 +36,11 @@ from gearuq.physics.chain import evaluate_chain  # noqa: E402
 from gearuq.physics.params import preset  # noqa: E402
 
 
-def _label(periods: int, first: int, contact_loss: bool, force_stats: bool | None) -> str:
+def _label(periods: int, first: int, contact_loss: bool, force_stats: bool | None, kw: dict) -> str:
+    if kw.get("node_states") is not None:
+        return "steady orbit (5 per sample)"
+    if kw.get("steady") is not None:
+        return "record, clear (synthesised)"
     if periods == 1 and not contact_loss:
         return "periodic orbit" if force_stats else "monodromy"
     if first == 0:
@@ -64,7 +69,7 @@ def main() -> None:
         periods = n_tr + n_rec - first
         switches = (float(np.mean(out[1][:, layout.CONTACT_SWITCHES])) / max(n_rec, 1)
                     if contact_loss and len(rows) else 0.0)
-        log.append((_label(periods, first, contact_loss, kw.get("force_stats")), len(rows), periods,
+        log.append((_label(periods, first, contact_loss, kw.get("force_stats"), kw), len(rows), periods,
                     bool(contact_loss), seconds, switches))
         return out
 

@@ -64,6 +64,7 @@ from ._dynamics_layout import (
     N_STATE,
     N_STATS,
     N_STEADY,
+    N_STEADY_DEFLECTION,
     N_TABLE_FIELDS,
     NEGATIVE_TIME,
     PINION_ABS_MAX,
@@ -76,6 +77,10 @@ from ._dynamics_layout import (
     STATIC_FORCE,
     STATS_MAXIMA,
     STATS_MINIMA,
+    STEADY_DEFLECTION_END,
+    STEADY_DEFLECTION_RATE_END,
+    STEADY_DEFLECTION_RATE_START,
+    STEADY_DEFLECTION_START,
     STEADY_GEAR_IMAGINARY,
     STEADY_GEAR_REAL,
     STEADY_ORBIT,
@@ -245,6 +250,15 @@ def _lane_hermite_extrema(d0: float, v0: float, d1: float, v1: float, h: float) 
     return (val if (inside and val < lo) else lo), (val if (inside and val > hi) else hi)
 
 
+@inline_jitable
+def _steady_value(sl: Array, o: int, rc1: float, rs1: float, rc2: float, rs2: float) -> float:
+    """orbit + Re(e^(i theta1) u1) + Re(e^(i theta2) u2) of the parts (:data:`STEADY`) from ``sl[o]`` on, LANES
+    apart, with (rc, rs) the cosine and sine of each shaft's phase in this mesh period."""
+    return (sl[o + STEADY_ORBIT * LANES] + rc1 * sl[o + STEADY_PINION_REAL * LANES]
+            - rs1 * sl[o + STEADY_PINION_IMAGINARY * LANES] + rc2 * sl[o + STEADY_GEAR_REAL * LANES]
+            - rs2 * sl[o + STEADY_GEAR_IMAGINARY * LANES])
+
+
 def kernel_cached() -> bool:
     """Whether numba's on-disk cache holds :func:`simulate_kernel` compiled from this source file: its first call in
     a process then loads it (about 0.3 s) instead of compiling it (about 20 s). False when it cannot tell."""
@@ -303,7 +317,8 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
     integrates samples b LANES ... with the tables of block ``table_block[b]`` (several blocks may share one: the
     start states of the monodromy matrix). Fills ``uniform``, ``stats`` and ``z_end`` (and ``node_states`` when it
     has rows). ``steady_lanes``: the ``steady`` tables as lane blocks of the run's blocks (len(steady_rows) x
-    N_STEADY fields per node), or one empty row.
+    N_STEADY fields per node; with no ``steady_rows``, N_STEADY_DEFLECTION x N_STEADY per sub-step), or one empty
+    row.
 
     Per sub-step, four loops over the lanes of a block do the RK4 stages of every lane (each followed by a loop
     for the DOFs off the line of action, which runs over no lanes without ``lateral``), the next check for a
@@ -324,6 +339,12 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
     n_stages = 0 if synthesize else 2
     n_rk = 0 if synthesize else nl
     n_rk_lateral = 0 if synthesize else n_lateral
+    # a table of the deflection alone (no state rows) also replaces stage 1 and the deflections at the step's end
+    deflection_table = synthesize and steady_rows.shape[0] == 0
+    n_stage1 = 0 if deflection_table else nl
+    n_stage1_lateral = 0 if deflection_table else n_lateral
+    n_ends = 0 if deflection_table else nl
+    n_table = nl if deflection_table else 0
     w1 = par[0, PINION_ANGULAR_FREQUENCY]
     w2 = par[0, GEAR_ANGULAR_FREQUENCY]
     W = np.zeros(_ROWS * LANES)  # zeros: without ``lateral`` the x rows are never written, only copied
@@ -387,7 +408,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                             W[_MODE * LANES + l] = new
                             if keep:
                                 W[(_ST + CONTACT_SWITCHES) * LANES + l] += 1.0
-                for l in range(nl):
+                for l in range(n_stage1):
                     kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
                     k, kd, c, cd, e, ed, edd, phi, ew, ewd, ewdd = _node_values(tl, q * N_TABLE_FIELDS * LANES + l)
                     y1 = W[(_Z + Y1) * LANES + l]
@@ -426,7 +447,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                     W[(_S + VP) * LANES + l] = vp + f * ap
                     W[_F_STAGE * LANES + l] = F
                 f = 0.5 * h
-                for l in range(n_lateral):  # the DOFs off the line of action (no lanes without lateral)
+                for l in range(n_stage1_lateral):  # the DOFs off the line of action (no lanes without lateral)
                     kb, cb1, cb2, Fs, mu, bl, a1, b1, a2, b2, im1, im2, ime = _lane_parameters(pl, l)
                     phi = tl[(q * N_TABLE_FIELDS + FRICTION_SHARE) * LANES + l]
                     F = W[_F_STAGE * LANES + l]
@@ -585,12 +606,21 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                         m = steady_rows[k]
                         base = (node * steady_rows.shape[0] + k) * N_STEADY * LANES
                         for l in range(nl):
-                            o = base + l
-                            W[(_T + m) * LANES + l] = (sl[o + STEADY_ORBIT * LANES]
-                                                       + rc1 * sl[o + STEADY_PINION_REAL * LANES]
-                                                       - rs1 * sl[o + STEADY_PINION_IMAGINARY * LANES]
-                                                       + rc2 * sl[o + STEADY_GEAR_REAL * LANES]
-                                                       - rs2 * sl[o + STEADY_GEAR_IMAGINARY * LANES])
+                            W[(_T + m) * LANES + l] = _steady_value(sl, base + l, rc1, rs1, rc2, rs2)
+                    # or, for the deflection alone, its values at both ends of the step from the table
+                    rc1, rs1, rc2, rs2 = now
+                    base = j * N_STEADY_DEFLECTION * N_STEADY * LANES
+                    for l in range(n_table):
+                        o = base + l
+                        d_a = _steady_value(sl, o + STEADY_DEFLECTION_START * N_STEADY * LANES, rc1, rs1, rc2, rs2)
+                        W[_D_A * LANES + l] = d_a
+                        W[(_REC + RECORD_DEFLECTION) * LANES + l] = d_a
+                        W[_DD_A * LANES + l] = _steady_value(sl, o + STEADY_DEFLECTION_RATE_START * N_STEADY * LANES,
+                                                             rc1, rs1, rc2, rs2)
+                        W[_D_B * LANES + l] = _steady_value(sl, o + STEADY_DEFLECTION_END * N_STEADY * LANES, rc1,
+                                                            rs1, rc2, rs2)
+                        W[_DD_B * LANES + l] = _steady_value(sl, o + STEADY_DEFLECTION_RATE_END * N_STEADY * LANES,
+                                                             rc1, rs1, rc2, rs2)
                 if keep and record[j] >= 0:
                     col = rec_base + record[j]
                     for l in range(LANES):
@@ -612,7 +642,7 @@ def simulate_kernel(n: int, tab_lanes: Array, table_block: NDArray[np.int64], pa
                 # it all is not): the deflections at the step's end; whether the lane left its piece (at the end,
                 # or in between on the step's cubic interpolant); the statistics of the step for the lanes that
                 # did not (by group); their new state
-                for l in range(nl):
+                for l in range(n_ends):
                     d_b, dd_b, db_b, ddb_b = _state_deflections(W, _T, pl, tl, q, l, S1, C1, S2, C2, w1, w2)
                     W[_D_B * LANES + l] = d_b
                     W[_DD_B * LANES + l] = dd_b

@@ -164,6 +164,15 @@ STEADY_PINION_REAL = STEADY.index("pinion_real")
 STEADY_PINION_IMAGINARY = STEADY.index("pinion_imaginary")
 STEADY_GEAR_REAL = STEADY.index("gear_real")
 STEADY_GEAR_IMAGINARY = STEADY.index("gear_imaginary")
+#: For a record of the deflection alone, the steady tables hold, per sub-step, the parts (:data:`STEADY`) of the
+#: deflection and its rate at its start and at its end (one-sided there, before a jump of the tables), row-major.
+STEADY_DEFLECTION: tuple[str, ...] = ("deflection_start", "deflection_rate_start", "deflection_end",
+                                      "deflection_rate_end")
+N_STEADY_DEFLECTION = len(STEADY_DEFLECTION)
+STEADY_DEFLECTION_START = STEADY_DEFLECTION.index("deflection_start")
+STEADY_DEFLECTION_RATE_START = STEADY_DEFLECTION.index("deflection_rate_start")
+STEADY_DEFLECTION_END = STEADY_DEFLECTION.index("deflection_end")
+STEADY_DEFLECTION_RATE_END = STEADY_DEFLECTION.index("deflection_rate_end")
 
 #: Pieces of the mesh force law. LINEAR: the paper's mesh, F = k delta + c delta' of any sign. With
 #: contact loss: DRIVE (F = k delta + c delta' > 0 and delta > 0), BACK (back-flank contact, F < 0 and

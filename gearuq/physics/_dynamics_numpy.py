@@ -61,6 +61,10 @@ from ._dynamics_layout import (
     STATIC_FORCE,
     STATS_MAXIMA,
     STATS_MINIMA,
+    STEADY_DEFLECTION_END,
+    STEADY_DEFLECTION_RATE_END,
+    STEADY_DEFLECTION_RATE_START,
+    STEADY_DEFLECTION_START,
     STEADY_GEAR_IMAGINARY,
     STEADY_GEAR_REAL,
     STEADY_ORBIT,
@@ -207,7 +211,9 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
     mesh period ``first``. ``steady`` (n, n_sub, len(steady_rows) x N_STEADY), when its last axis is not empty: the
     steady orbit of each sample on the linear mesh (:data:`._dynamics_layout.STEADY`, row-major) of the state rows
     ``steady_rows``, from which every sub-step's end state is synthesised instead of integrated (RK4 stages 2 to 4
-    skipped; the linear law only; the other rows keep their start values).
+    skipped; the linear law only; the other rows keep their start values). With no ``steady_rows``, ``steady`` (n,
+    n_sub, N_STEADY_DEFLECTION x N_STEADY) holds the deflection and its rate at both ends of each sub-step instead,
+    and the state is not advanced (a record of the deflection alone).
     """
     n = tab.shape[0]
     z = np.ascontiguousarray(z0.T)  # (N_STATE, n)
@@ -254,17 +260,22 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
                            d, dd, ddd, db, ddb, ddd + row[:, WEAR_ERROR_ACCELERATION])
 
     synthesize = steady.shape[-1] > 0
-    orbit = steady.reshape(steady.shape[0], steady.shape[1], steady_rows.size, N_STEADY) if synthesize else steady
+    deflection_table = synthesize and steady_rows.size == 0
+    orbit = steady.reshape(steady.shape[0], steady.shape[1], steady.shape[2] // N_STEADY, N_STEADY)
+
+    def steady_value(period: int, node: int, row: int) -> Array:
+        """Row ``row`` of the table's rows at ``node`` of mesh period ``period``, (n,)."""
+        turn1 = 2.0 * np.pi * (period % sin1.shape[0]) / sin1.shape[0]
+        turn2 = 2.0 * np.pi * (period % sin2.shape[0]) / sin2.shape[0]
+        o = orbit[:, node, row].T  # (N_STEADY, n)
+        return (o[STEADY_ORBIT] + np.cos(turn1) * o[STEADY_PINION_REAL] - np.sin(turn1) * o[STEADY_PINION_IMAGINARY]
+                + np.cos(turn2) * o[STEADY_GEAR_REAL] - np.sin(turn2) * o[STEADY_GEAR_IMAGINARY])
 
     def steady_state(period: int, node: int) -> Array:
         """The state (N_STATE, n) at ``node`` of mesh period ``period`` on the steady orbit."""
-        turn1 = 2.0 * np.pi * (period % sin1.shape[0]) / sin1.shape[0]
-        turn2 = 2.0 * np.pi * (period % sin2.shape[0]) / sin2.shape[0]
-        o = orbit[:, node].T  # (N_STEADY, rows, n)
         out = z.copy()
-        out[steady_rows] = (o[STEADY_ORBIT] + np.cos(turn1) * o[STEADY_PINION_REAL]
-                            - np.sin(turn1) * o[STEADY_PINION_IMAGINARY] + np.cos(turn2) * o[STEADY_GEAR_REAL]
-                            - np.sin(turn2) * o[STEADY_GEAR_IMAGINARY])
+        for k, m in enumerate(steady_rows):
+            out[m] = steady_value(period, node, k)
         return out
 
     for period in range(first, n_tr + n_rec):
@@ -278,6 +289,9 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
             row = tab[:, q0]
             el, eld, eldd = long_period(q0, r1, r2)
             d_a, dd_a, db_a, ddb_a = deflections(z, row, el, eld)
+            if deflection_table:
+                d_a = steady_value(period, j, STEADY_DEFLECTION_START)
+                dd_a = steady_value(period, j, STEADY_DEFLECTION_RATE_START)
             if contact_loss and jump[j]:  # the tables jump here (tooth pairs in contact change): which piece now?
                 new = _mode_of(d_a, dd_a, db_a, ddb_a, row[:, STIFFNESS], row[:, DAMPING])
                 if keep:
@@ -313,6 +327,9 @@ def simulate_numpy(tab: Array, sin1: Array, cos1: Array, sin2: Array, cos2: Arra
                 continue
             row = tab[:, q0 + 2]  # the end node (one-sided before a jump); el, eld, eldd evaluated there
             d_b, dd_b, db_b, ddb_b = deflections(z_new, row, el, eld)
+            if deflection_table:
+                d_b = steady_value(period, j, STEADY_DEFLECTION_END)
+                dd_b = steady_value(period, j, STEADY_DEFLECTION_RATE_END)
             if contact_loss:
                 leaves |= _mode_of(d_b, dd_b, db_b, ddb_b, row[:, STIFFNESS], row[:, DAMPING]) != mode
                 # in between, on the cubic interpolant: a flight or a contact shorter than the step

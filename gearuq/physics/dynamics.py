@@ -548,30 +548,11 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     return z_mesh, z_record, attracting, amplitudes
 
 
-def _deflection_coordinates(z: NDArray[np.float64]) -> NDArray[np.float64]:
-    """States (..., N_STATE) with p + y1 - y2 and its rate in the p and vp rows and the y rows zero: the same mesh
-    deflection and force, in the two rows that a record of the deflection alone needs."""
-    out = z.copy()
-    out[..., layout.P] = z[..., layout.P] + z[..., layout.Y1] - z[..., layout.Y2]
-    out[..., layout.VP] = z[..., layout.VP] + z[..., layout.VY1] - z[..., layout.VY2]
-    out[..., _PINION_GEAR_ROWS] = 0.0
-    return out
-
-
-#: The state rows a steady record synthesises for the deflection alone, and those it leaves at zero then.
-_DEFLECTION_ROWS = np.array([layout.P, layout.VP])
-_PINION_GEAR_ROWS = np.array([layout.Y1, layout.Y2, layout.VY1, layout.VY2])
-
-
 def _steady_orbit(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np.float64],
-                  z_mesh: NDArray[np.float64], amplitudes: NDArray[np.complex128],
-                  deflection_only: bool) -> tuple[list[NDArray[np.float64]], NDArray[np.int64]]:
+                  z_mesh: NDArray[np.float64], amplitudes: NDArray[np.complex128]) -> NDArray[np.float64]:
     """The steady orbit of some samples on the linear mesh, at the start of every sub-step of one mesh period:
-    the fields (n, n_sub) of :data:`._dynamics_layout.STEADY` for each state row it fills, row-major, and those
-    rows (``tables`` the run's layout of those samples; ``par``, ``z_mesh`` and ``amplitudes`` from
-    :func:`_periodic_state`, theirs). ``deflection_only``: in :func:`_deflection_coordinates`, two rows (the
-    record's start state must then be in them too); else every state of the line of action (and off it when
-    integrated).
+    (n, N_STEADY, n_sub, N_STATE), the parts of :data:`._dynamics_layout.STEADY` (``tables`` the run's layout of
+    those samples; ``par``, ``z_mesh`` and ``amplitudes`` from :func:`_periodic_state`, theirs).
 
     The scheme is linear on the linear mesh, and every input but the long-period errors is mesh-periodic. So the
     state at node s of mesh period r in the steady state is orbit(s) + Re(e^(2 pi i r / z1) u1(s)) +
@@ -602,16 +583,69 @@ def _steady_orbit(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np
     run.run(tables, rows, p, z0, 0, 1, 0, False, False, force_stats=False, node_states=nodes)
     parts = np.empty((n, layout.N_STEADY, run.n_sub, layout.N_STATE))
     parts[rows, copy] = nodes  # the padded lanes repeat the last sample, with the same values
-    if deflection_only:
-        parts = _deflection_coordinates(parts)
-        fill = _DEFLECTION_ROWS
-    else:
-        fill = np.asarray(_LINE_OF_ACTION + (_OFF_THE_LINE if run.lateral else ()))
     orbit = parts[:, layout.STEADY_ORBIT].copy()
     parts -= orbit[:, None]
     parts /= _LONG_PERIOD_GAIN
     parts[:, layout.STEADY_ORBIT] = orbit
+    return parts
+
+
+def _state_table(parts: NDArray[np.float64], lateral: bool) -> tuple[list[NDArray[np.float64]], NDArray[np.int64]]:
+    """The steady tables that synthesise the state: the fields (n, n_sub) of every part of every state of the line
+    of action (and off it, when integrated), state-major, and those state rows."""
+    fill = np.asarray(_LINE_OF_ACTION + (_OFF_THE_LINE if lateral else ()))
     return [parts[:, c, :, m] for m in fill for c in range(layout.N_STEADY)], fill
+
+
+def _deflection_table(parts: NDArray[np.float64], error: NDArray[np.float64], error_rate: NDArray[np.float64],
+                      par: NDArray[np.float64], phases: tuple[NDArray[np.complex128], NDArray[np.complex128]],
+                      ) -> list[NDArray[np.float64]]:
+    """The steady tables of a record of the deflection alone: per sub-step, the parts of delta and delta' at its
+    start and at its end (:data:`._dynamics_layout.STEADY_DEFLECTION`), the fields (n, n_sub) row-major.
+
+    delta = p + y1 - y2 - (e + e_l), with the error e (and its rate) at the sub-step's start and end nodes of the
+    tables (one-sided at a jump) and e_l = Re((b - i a) e^(i omega t)) of each shaft, whose rate is
+    Re(i omega (b - i a) e^(i omega t)): at the nodes of the first mesh period that is (b - i a) e^(i phi) with
+    ``phases`` e^(i phi) (z, n_sub, 3) of each shaft, row 0. The end of the last sub-step is node 0 of the next mesh
+    period: the orbit's node 0 and each shaft's response turned by e^(2 pi i / z)."""
+    def node_values(rows: tuple[int, int, int]) -> NDArray[np.complex128]:
+        q = parts[..., rows[0]] + parts[..., rows[1]] - parts[..., rows[2]]  # (n, N_STEADY, n_sub)
+        nodal = np.empty((q.shape[0], 3, q.shape[2] + 1), dtype=complex)  # orbit, pinion, gear at nodes 0 .. n_sub
+        nodal[:, 0, :-1] = q[:, layout.STEADY_ORBIT]
+        nodal[:, 1, :-1] = q[:, layout.STEADY_PINION_REAL] + 1j * q[:, layout.STEADY_PINION_IMAGINARY]
+        nodal[:, 2, :-1] = q[:, layout.STEADY_GEAR_REAL] + 1j * q[:, layout.STEADY_GEAR_IMAGINARY]
+        nodal[:, 0, -1] = nodal[:, 0, 0]
+        for shaft, phase in ((1, phases[0]), (2, phases[1])):
+            nodal[:, shaft, -1] = nodal[:, shaft, 0] * np.exp(2j * math.pi / phase.shape[0])
+        return nodal
+
+    position = node_values((layout.P, layout.Y1, layout.Y2))
+    rate = node_values((layout.VP, layout.VY1, layout.VY2))
+    a1, b1, a2, b2 = (par[:, m] for m in _LONG_PERIOD)
+    w = (par[:, layout.PINION_ANGULAR_FREQUENCY], par[:, layout.GEAR_ANGULAR_FREQUENCY])
+    coefficient = ((b1 - 1j * a1)[:, None, None] * phases[0][0][None],
+                   (b2 - 1j * a2)[:, None, None] * phases[1][0][None])  # e_l's parts at the nodes (n, n_sub, 3)
+    fields: dict[int, NDArray[np.complex128]] = {}
+    for f, node, end, values, table in (
+            (layout.STEADY_DEFLECTION_START, slice(None, -1), 0, position, error),
+            (layout.STEADY_DEFLECTION_RATE_START, slice(None, -1), 0, rate, error_rate),
+            (layout.STEADY_DEFLECTION_END, slice(1, None), 2, position, error),
+            (layout.STEADY_DEFLECTION_RATE_END, slice(1, None), 2, rate, error_rate)):
+        rated = f in (layout.STEADY_DEFLECTION_RATE_START, layout.STEADY_DEFLECTION_RATE_END)
+        v = values[:, :, node].copy()  # (n, 3, n_sub)
+        v[:, 0] -= table[:, :, end]
+        for shaft in (1, 2):
+            el = coefficient[shaft - 1][:, :, end]
+            v[:, shaft] -= 1j * w[shaft - 1][:, None] * el if rated else el
+        fields[f] = v
+    table_fields: list[NDArray[np.float64]] = []
+    for f in range(layout.N_STEADY_DEFLECTION):
+        v = fields[f]
+        by_part = {layout.STEADY_ORBIT: v[:, 0].real, layout.STEADY_PINION_REAL: v[:, 1].real,
+                   layout.STEADY_PINION_IMAGINARY: v[:, 1].imag, layout.STEADY_GEAR_REAL: v[:, 2].real,
+                   layout.STEADY_GEAR_IMAGINARY: v[:, 2].imag}
+        table_fields.extend(np.ascontiguousarray(by_part[c]) for c in range(layout.N_STEADY))
+    return table_fields
 
 
 def _batch_integrator(geometry: MeshGeometry, grid: IntegrationGrid, tables: DynamicTables,
@@ -726,15 +760,21 @@ def simulate(
         # takes over (it came near the edge, or switched the law) is written again there, and the static run is last
         if clear.size:
             clear_tables = run.tables(clear)
-            start = z_record[clear]
             steady = None
-            if steady_record:  # the deflection alone needs two rows of the state (a fifth of the table)
-                deflection_only = groups == {"deflection"} and not keep_series
-                steady = _steady_orbit(run, clear_tables, par[clear], z_mesh[clear], amplitudes[clear],
-                                       deflection_only)
-                start = _deflection_coordinates(start) if deflection_only else start
-            st = run.run(clear_tables, np.arange(clear.size), par[clear], start, transient_meshes, transient_meshes,
-                         record_meshes, False, keep_series, into=(uniform, clear), steady=steady)[1]
+            if steady_record:
+                parts = _steady_orbit(run, clear_tables, par[clear], z_mesh[clear], amplitudes[clear])
+                if groups == {"deflection"} and not keep_series:  # the deflection alone: a table of it
+                    phases = tuple(c + 1j * s for s, c in (_long_period_basis(grid, geometry, geometry.pinion.teeth),
+                                                            _long_period_basis(grid, geometry, geometry.gear.teeth)))
+                    error = np.broadcast_to(tables.error, tables.stiffness.shape)[clear]
+                    error_rate = np.broadcast_to(tables.error_rate, tables.stiffness.shape)[clear]
+                    steady = (_deflection_table(parts, error, error_rate, par[clear], (phases[0], phases[1])),
+                              np.zeros(0, dtype=np.int64))
+                else:
+                    steady = _state_table(parts, run.lateral)
+            st = run.run(clear_tables, np.arange(clear.size), par[clear], z_record[clear], transient_meshes,
+                         transient_meshes, record_meshes, False, keep_series, into=(uniform, clear),
+                         steady=steady)[1]
             inside = np.ones(clear.size, dtype=bool)
             if contact_loss:  # a sample that came near the edge after all is integrated with the checks below
                 inside = st[:, layout.DEFLECTION_MIN] > 0.5 * _CLEARANCE * st[:, layout.DEFLECTION_MAX]

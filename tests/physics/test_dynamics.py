@@ -16,6 +16,7 @@ from gearuq.physics.dynamics import (
     simulate,
 )
 from gearuq.physics.geometry import mesh_geometry
+from gearuq.physics.outputs import OUTPUTS
 from gearuq.physics.params import preset
 from gearuq.physics.reference import reference_response
 
@@ -262,7 +263,7 @@ def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(mon
 def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, outputs, backend, n, monkeypatch):
     """A sample clear of the flank's edge has its record synthesised from its steady orbit over one mesh period
     (five one-period runs) instead of 120 integrated mesh periods: every statistic and the record itself agree with
-    the integrated ones to rounding, for the deflection alone (two state rows) and with every state."""
+    the integrated ones to rounding, for the deflection alone (a table of it, no state) and with every state."""
     import gearuq.physics.chain as chain
     import gearuq.physics.dynamics as dynamics
 
@@ -275,7 +276,7 @@ def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, ou
 
     def spy(self, *args, **kwargs):
         if kwargs.get("steady") is not None:
-            synthesised.append(args[1].size)
+            synthesised.append((args[1].size, kwargs["steady"][1].size))  # (samples, state rows synthesised)
         return run(self, *args, **kwargs)
 
     monkeypatch.setattr(dynamics._Integrator, "run", spy)
@@ -285,7 +286,9 @@ def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, ou
             return responses[steady]
         monkeypatch.setattr(chain, "simulate", keep)
         evaluate_chain(inputs, cfg, outputs=outputs, backend=backend)
-    assert len(synthesised) == 1 and synthesised[0] >= n // 2  # most samples had their record synthesised
+    assert len(synthesised) == 1 and synthesised[0][0] >= n // 2  # most samples had their record synthesised
+    deflection_alone = not any(o == "deflection" or OUTPUTS[o].statistics != "deflection" for o in outputs)
+    assert (synthesised[0][1] == 0) == deflection_alone  # a table of the deflection, or the state's rows
     a, b = responses[True], responses[False]
     for name in a.stats:
         x, y = a.stats[name], b.stats[name]

@@ -20,6 +20,7 @@ LAYOUTS = {
     "STATE": ("N_STATE", [n.upper() for n in layout.STATE]),
     "RECORDS": ("N_RECORDS", ["RECORD_" + n.upper() for n in layout.RECORDS]),
     "STEADY": ("N_STEADY", ["STEADY_" + n.upper() for n in layout.STEADY]),
+    "STEADY_DEFLECTION": ("N_STEADY_DEFLECTION", ["STEADY_" + n.upper() for n in layout.STEADY_DEFLECTION]),
 }
 
 
