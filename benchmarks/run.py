@@ -50,6 +50,7 @@ FLOP_RK4_SUBSTEP = 280  # 4 stages x ~67 (error terms, deflection, force, 3 acce
 FLOP_STATS_SUBSTEP = 90  # record only: end-of-step deflections ~10, Hermite extrema ~29, 4 corrected trapezoids ~45,
 # time shares ~6; the main study asks for no output of the force or the motion, whose statistics (~70 more) the
 # kernel then leaves out
+FLOP_STEADY_SUBSTEP = 32  # a synthesised step of the deflection alone: 4 values of 5 parts (4 products, 4 sums)
 FLOP_VMD_BIN_MODE_ITER = 20  # one Wiener-filter update of one bin of one mode, and its share of the sums
 
 
@@ -97,15 +98,32 @@ def stage_rates(n: int, repeats: int) -> dict[str, float]:
     return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
 
 
-def separating_share(n: int) -> float:
-    """The share of the stage samples that separate (these start static and integrate the transient); by the
-    deflection, so a few that lose contact by the force alone (about 1 in 70 of these) are not counted."""
-    from benchmarks.chain import sobol_like_inputs
+def dynamics_work(n: int) -> tuple[float, float, float, float]:
+    """The work the dynamics stage does per evaluation, counted from its integrator runs on the stage samples: mesh
+    periods stepped with RK4, mesh periods synthesised from a steady orbit, mesh periods recorded (each with the
+    statistics), and the share of samples that start static (they separate, or come near the flank's edge)."""
+    from benchmarks.chain import OUTPUTS, sobol_like_inputs
+    from gearuq.physics import dynamics
     from gearuq.physics.chain import evaluate_chain
     from gearuq.physics.params import preset
 
-    r = evaluate_chain(sobol_like_inputs(n), preset("paper", contact_loss=True), outputs=["contact_loss_fraction"])
-    return float(np.mean(r["contact_loss_fraction"] > 0.0))
+    count = {"stepped": 0, "steady": 0, "recorded": 0, "static": 0}
+    original = dynamics._Integrator.run
+
+    def counted(self, tables, rows, par, z0, first, n_tr, n_rec, *args, **kwargs):  # type: ignore[no-untyped-def]
+        periods = rows.size * (n_tr + n_rec - first)
+        count["steady" if kwargs.get("steady") is not None else "stepped"] += periods
+        count["recorded"] += rows.size * n_rec
+        count["static"] += rows.size if first == 0 and n_rec > 1 else 0
+        return original(self, tables, rows, par, z0, first, n_tr, n_rec, *args, **kwargs)
+
+    dynamics._Integrator.run = counted  # type: ignore[method-assign]
+    try:
+        evaluate_chain(sobol_like_inputs(n), preset("paper", contact_loss=True),
+                       outputs=[o for o in OUTPUTS if o != "contact_loss_fraction"])
+    finally:
+        dynamics._Integrator.run = original  # type: ignore[method-assign]
+    return count["stepped"] / n, count["steady"] / n, count["recorded"] / n, count["static"] / n
 
 
 def vmd_iterations(n: int) -> float:
@@ -173,17 +191,19 @@ def main() -> None:
     cfg = preset("paper", contact_loss=True)
     geo = mesh_geometry(cfg.pair)
     grid = integration_grid(geo, cfg.settings.steps_per_mesh)
-    # the RK4 work actually done per evaluation: every sample integrates 11 mesh periods for the periodic start (the
-    # base run, 6 perturbed states, 2 x 2 long-period runs) and one of its orbit; a sample that separates then
-    # integrates the transient and the record from static equilibrium, the others the record alone
-    separating = separating_share(n)
-    periods = 12 + geo.hunting_meshes + separating * cfg.settings.transient_meshes
-    dyn_flop = grid.n_sub * (periods * FLOP_RK4_SUBSTEP + geo.hunting_meshes * FLOP_STATS_SUBSTEP)
+    # the work actually done per evaluation, counted from the integrator runs: every sample integrates 11 mesh periods
+    # for the periodic start (the base run, 6 perturbed states, 2 x 2 long-period runs) and one of its orbit; one
+    # clear of the flank's edge then 5 one-period runs of its steady orbit and its record synthesised from them; one
+    # that separates integrates the transient and the record from static equilibrium (the refinements not counted)
+    stepped, steady, recorded, separating = dynamics_work(n)
+    dyn_flop = grid.n_sub * (stepped * FLOP_RK4_SUBSTEP + steady * FLOP_STEADY_SUBSTEP
+                             + recorded * FLOP_STATS_SUBSTEP)
     iters = vmd_iterations(256)
     n_vmd = int(round(geo.hunting_meshes / geo.mesh_frequency * cfg.settings.vmd_sample_rate))
     vmd_flop = iters * cfg.settings.vmd_modes * n_vmd * FLOP_VMD_BIN_MODE_ITER
-    print(f"\nstages on one core, {n} samples, median of 3 ({separating:.0%} of them separate: they start static and "
-          f"integrate {periods:.0f} mesh periods per evaluation on average, with the periodic start's 12):")
+    print(f"\nstages on one core, {n} samples, median of 3 ({separating:.0%} of them start static; per evaluation "
+          f"{stepped:.0f} mesh periods stepped with RK4 on average, the periodic start's 12 included, and {steady:.0f}"
+          f" synthesised from a steady orbit):")
     print(f"  {'stage':<12}{'ms/eval':>9}{'evals/s':>9}{'MFLOP/eval':>12}{'GFLOP/s':>9}{'of 1-core dgemm':>17}")
     fraction: dict[str, float] = {}
     for stage, flop in (("stiffness", None), ("wear", None), ("dynamics", dyn_flop), ("vmd", vmd_flop),
