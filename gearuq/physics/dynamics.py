@@ -548,11 +548,19 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     return z_mesh, z_record, attracting, amplitudes
 
 
+def _relative_coordinate(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """p + y1 - y2 and its rate, (..., 2), of states (..., N_STATE): what the mesh deflection takes of the state."""
+    return np.stack([z[..., layout.P] + z[..., layout.Y1] - z[..., layout.Y2],
+                     z[..., layout.VP] + z[..., layout.VY1] - z[..., layout.VY2]], axis=-1)
+
+
 def _steady_orbit(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np.float64],
-                  z_mesh: NDArray[np.float64], amplitudes: NDArray[np.complex128]) -> NDArray[np.float64]:
+                  z_mesh: NDArray[np.float64], amplitudes: NDArray[np.complex128],
+                  quantities: Callable[[NDArray[np.float64]], NDArray[np.float64]]) -> NDArray[np.float64]:
     """The steady orbit of some samples on the linear mesh, at the start of every sub-step of one mesh period:
-    (n, N_STEADY, n_sub, N_STATE), the parts of :data:`._dynamics_layout.STEADY` (``tables`` the run's layout of
-    those samples; ``par``, ``z_mesh`` and ``amplitudes`` from :func:`_periodic_state`, theirs).
+    (n, N_STEADY, n_sub, k), the parts of :data:`._dynamics_layout.STEADY` of the k ``quantities`` of the state
+    (linear in it; ``tables`` the run's layout of those samples; ``par``, ``z_mesh`` and ``amplitudes`` from
+    :func:`_periodic_state`, theirs).
 
     The scheme is linear on the linear mesh, and every input but the long-period errors is mesh-periodic. So the
     state at node s of mesh period r in the steady state is orbit(s) + Re(e^(2 pi i r / z1) u1(s)) +
@@ -581,8 +589,9 @@ def _steady_orbit(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np
     p[:, _LONG_PERIOD] = long_period
     nodes = np.empty((rows.size, run.n_sub, layout.N_STATE))
     run.run(tables, rows, p, z0, 0, 1, 0, False, False, force_stats=False, node_states=nodes)
-    parts = np.empty((n, layout.N_STEADY, run.n_sub, layout.N_STATE))
-    parts[rows, copy] = nodes  # the padded lanes repeat the last sample, with the same values
+    measured = quantities(nodes)
+    parts = np.empty((n, layout.N_STEADY) + measured.shape[1:])
+    parts[rows, copy] = measured  # the padded lanes repeat the last sample, with the same values
     orbit = parts[:, layout.STEADY_ORBIT].copy()
     parts -= orbit[:, None]
     parts /= _LONG_PERIOD_GAIN
@@ -590,26 +599,26 @@ def _steady_orbit(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np
     return parts
 
 
-def _state_table(parts: NDArray[np.float64], lateral: bool) -> tuple[list[NDArray[np.float64]], NDArray[np.int64]]:
-    """The steady tables that synthesise the state: the fields (n, n_sub) of every part of every state of the line
-    of action (and off it, when integrated), state-major, and those state rows."""
-    fill = np.asarray(_LINE_OF_ACTION + (_OFF_THE_LINE if lateral else ()))
-    return [parts[:, c, :, m] for m in fill for c in range(layout.N_STEADY)], fill
+def _state_table(parts: NDArray[np.float64], fill: NDArray[np.int64]) -> list[NDArray[np.float64]]:
+    """The steady tables that synthesise the state rows ``fill`` from their parts (n, N_STEADY, n_sub, len(fill)):
+    the fields (n, n_sub), row-major."""
+    return [parts[:, c, :, k] for k in range(fill.size) for c in range(layout.N_STEADY)]
 
 
 def _deflection_table(parts: NDArray[np.float64], error: NDArray[np.float64], error_rate: NDArray[np.float64],
                       par: NDArray[np.float64], phases: tuple[NDArray[np.complex128], NDArray[np.complex128]],
                       ) -> list[NDArray[np.float64]]:
     """The steady tables of a record of the deflection alone: per sub-step, the parts of delta and delta' at its
-    start and at its end (:data:`._dynamics_layout.STEADY_DEFLECTION`), the fields (n, n_sub) row-major.
+    start and at its end (:data:`._dynamics_layout.STEADY_DEFLECTION`), the fields (n, n_sub) row-major, from the
+    parts of p + y1 - y2 and its rate (n, N_STEADY, n_sub, 2: :func:`_relative_coordinate`).
 
     delta = p + y1 - y2 - (e + e_l), with the error e (and its rate) at the sub-step's start and end nodes of the
     tables (one-sided at a jump) and e_l = Re((b - i a) e^(i omega t)) of each shaft, whose rate is
     Re(i omega (b - i a) e^(i omega t)): at the nodes of the first mesh period that is (b - i a) e^(i phi) with
     ``phases`` e^(i phi) (z, n_sub, 3) of each shaft, row 0. The end of the last sub-step is node 0 of the next mesh
     period: the orbit's node 0 and each shaft's response turned by e^(2 pi i / z)."""
-    def node_values(rows: tuple[int, int, int]) -> NDArray[np.complex128]:
-        q = parts[..., rows[0]] + parts[..., rows[1]] - parts[..., rows[2]]  # (n, N_STEADY, n_sub)
+    def node_values(which: int) -> NDArray[np.complex128]:
+        q = parts[..., which]  # (n, N_STEADY, n_sub)
         nodal = np.empty((q.shape[0], 3, q.shape[2] + 1), dtype=complex)  # orbit, pinion, gear at nodes 0 .. n_sub
         nodal[:, 0, :-1] = q[:, layout.STEADY_ORBIT]
         nodal[:, 1, :-1] = q[:, layout.STEADY_PINION_REAL] + 1j * q[:, layout.STEADY_PINION_IMAGINARY]
@@ -619,8 +628,7 @@ def _deflection_table(parts: NDArray[np.float64], error: NDArray[np.float64], er
             nodal[:, shaft, -1] = nodal[:, shaft, 0] * np.exp(2j * math.pi / phase.shape[0])
         return nodal
 
-    position = node_values((layout.P, layout.Y1, layout.Y2))
-    rate = node_values((layout.VP, layout.VY1, layout.VY2))
+    position, rate = node_values(0), node_values(1)
     a1, b1, a2, b2 = (par[:, m] for m in _LONG_PERIOD)
     w = (par[:, layout.PINION_ANGULAR_FREQUENCY], par[:, layout.GEAR_ANGULAR_FREQUENCY])
     coefficient = ((b1 - 1j * a1)[:, None, None] * phases[0][0][None],
@@ -762,16 +770,17 @@ def simulate(
             clear_tables = run.tables(clear)
             steady = None
             if steady_record:
-                parts = _steady_orbit(run, clear_tables, par[clear], z_mesh[clear], amplitudes[clear])
+                at = (run, clear_tables, par[clear], z_mesh[clear], amplitudes[clear])  # the steady orbits of these
                 if groups == {"deflection"} and not keep_series:  # the deflection alone: a table of it
                     phases = tuple(c + 1j * s for s, c in (_long_period_basis(grid, geometry, geometry.pinion.teeth),
                                                             _long_period_basis(grid, geometry, geometry.gear.teeth)))
                     error = np.broadcast_to(tables.error, tables.stiffness.shape)[clear]
                     error_rate = np.broadcast_to(tables.error_rate, tables.stiffness.shape)[clear]
-                    steady = (_deflection_table(parts, error, error_rate, par[clear], (phases[0], phases[1])),
-                              np.zeros(0, dtype=np.int64))
+                    steady = (_deflection_table(_steady_orbit(*at, _relative_coordinate), error, error_rate,
+                                                par[clear], (phases[0], phases[1])), np.zeros(0, dtype=np.int64))
                 else:
-                    steady = _state_table(parts, run.lateral)
+                    fill = np.asarray(_LINE_OF_ACTION + (_OFF_THE_LINE if run.lateral else ()))
+                    steady = (_state_table(_steady_orbit(*at, lambda z: z[..., fill]), fill), fill)
             st = run.run(clear_tables, np.arange(clear.size), par[clear], z_record[clear], transient_meshes,
                          transient_meshes, record_meshes, False, keep_series, into=(uniform, clear),
                          steady=steady)[1]
