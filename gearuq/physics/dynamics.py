@@ -303,10 +303,12 @@ class DynamicResponse:
     sample_rate: float
 
 
-def _long_period_basis(grid: IntegrationGrid, geometry: MeshGeometry, teeth: int) -> tuple[NDArray, NDArray]:
-    """sin and cos of 2 pi (j + u) / z at every stage node for the z mesh periods of one revolution, (z, n_sub, 3)."""
+def _long_period_basis(grid: IntegrationGrid, geometry: MeshGeometry, teeth: int,
+                       periods: int | None = None) -> tuple[NDArray, NDArray]:
+    """sin and cos of 2 pi (j + u) / z at every stage node for the z mesh periods of one revolution (or the first
+    ``periods`` of them), (z, n_sub, 3)."""
     phases = np.stack([grid.start, 0.5 * (grid.start + grid.end), grid.end], axis=-1)
-    ang = 2.0 * np.pi * (np.arange(teeth)[:, None, None] + phases[None]) / teeth
+    ang = 2.0 * np.pi * (np.arange(teeth if periods is None else periods)[:, None, None] + phases[None]) / teeth
     return np.sin(ang), np.cos(ang)
 
 
@@ -607,7 +609,7 @@ def _state_table(parts: NDArray[np.float64], fill: NDArray[np.int64]) -> list[ND
 
 def _deflection_table(parts: NDArray[np.float64], error: NDArray[np.float64], error_rate: NDArray[np.float64],
                       par: NDArray[np.float64], phases: tuple[NDArray[np.complex128], NDArray[np.complex128]],
-                      ) -> list[NDArray[np.float64]]:
+                      teeth: tuple[int, int]) -> list[NDArray[np.float64]]:
     """The steady tables of a record of the deflection alone: per sub-step, the parts of delta and delta' at its
     start and at its end (:data:`._dynamics_layout.STEADY_DEFLECTION`), the fields (n, n_sub) row-major, from the
     parts of p + y1 - y2 and its rate (n, N_STEADY, n_sub, 2: :func:`_relative_coordinate`).
@@ -615,8 +617,8 @@ def _deflection_table(parts: NDArray[np.float64], error: NDArray[np.float64], er
     delta = p + y1 - y2 - (e + e_l), with the error e (and its rate) at the sub-step's start and end nodes of the
     tables (one-sided at a jump) and e_l = Re((b - i a) e^(i omega t)) of each shaft, whose rate is
     Re(i omega (b - i a) e^(i omega t)): at the nodes of the first mesh period that is (b - i a) e^(i phi) with
-    ``phases`` e^(i phi) (z, n_sub, 3) of each shaft, row 0. The end of the last sub-step is node 0 of the next mesh
-    period: the orbit's node 0 and each shaft's response turned by e^(2 pi i / z)."""
+    ``phases`` e^(i phi) (n_sub, 3) of each shaft with z ``teeth``. The end of the last sub-step is node 0 of the
+    next mesh period: the orbit's node 0 and each shaft's response turned by e^(2 pi i / z)."""
     def node_values(which: int) -> NDArray[np.complex128]:
         q = parts[..., which]  # (n, N_STEADY, n_sub)
         nodal = np.empty((q.shape[0], 3, q.shape[2] + 1), dtype=complex)  # orbit, pinion, gear at nodes 0 .. n_sub
@@ -624,15 +626,15 @@ def _deflection_table(parts: NDArray[np.float64], error: NDArray[np.float64], er
         nodal[:, 1, :-1] = q[:, layout.STEADY_PINION_REAL] + 1j * q[:, layout.STEADY_PINION_IMAGINARY]
         nodal[:, 2, :-1] = q[:, layout.STEADY_GEAR_REAL] + 1j * q[:, layout.STEADY_GEAR_IMAGINARY]
         nodal[:, 0, -1] = nodal[:, 0, 0]
-        for shaft, phase in ((1, phases[0]), (2, phases[1])):
-            nodal[:, shaft, -1] = nodal[:, shaft, 0] * np.exp(2j * math.pi / phase.shape[0])
+        for shaft, z in ((1, teeth[0]), (2, teeth[1])):
+            nodal[:, shaft, -1] = nodal[:, shaft, 0] * np.exp(2j * math.pi / z)
         return nodal
 
     position, rate = node_values(0), node_values(1)
     a1, b1, a2, b2 = (par[:, m] for m in _LONG_PERIOD)
     w = (par[:, layout.PINION_ANGULAR_FREQUENCY], par[:, layout.GEAR_ANGULAR_FREQUENCY])
-    coefficient = ((b1 - 1j * a1)[:, None, None] * phases[0][0][None],
-                   (b2 - 1j * a2)[:, None, None] * phases[1][0][None])  # e_l's parts at the nodes (n, n_sub, 3)
+    coefficient = ((b1 - 1j * a1)[:, None, None] * phases[0][None],
+                   (b2 - 1j * a2)[:, None, None] * phases[1][None])  # e_l's parts at the nodes (n, n_sub, 3)
     fields: dict[int, NDArray[np.complex128]] = {}
     for f, node, end, values, table in (
             (layout.STEADY_DEFLECTION_START, slice(None, -1), 0, position, error),
@@ -772,12 +774,14 @@ def simulate(
             if steady_record:
                 at = (run, clear_tables, par[clear], z_mesh[clear], amplitudes[clear])  # the steady orbits of these
                 if groups == {"deflection"} and not keep_series:  # the deflection alone: a table of it
-                    phases = tuple(c + 1j * s for s, c in (_long_period_basis(grid, geometry, geometry.pinion.teeth),
-                                                            _long_period_basis(grid, geometry, geometry.gear.teeth)))
+                    teeth = (geometry.pinion.teeth, geometry.gear.teeth)
+                    # e^(i phi) at the stage nodes of the first mesh period (the kernel's basis has every period)
+                    phases = tuple(c[0] + 1j * s[0] for s, c in (_long_period_basis(grid, geometry, z, periods=1)
+                                                                for z in teeth))
                     error = np.broadcast_to(tables.error, tables.stiffness.shape)[clear]
                     error_rate = np.broadcast_to(tables.error_rate, tables.stiffness.shape)[clear]
                     steady = (_deflection_table(_steady_orbit(*at, _relative_coordinate), error, error_rate,
-                                                par[clear], (phases[0], phases[1])), np.zeros(0, dtype=np.int64))
+                                                par[clear], (phases[0], phases[1]), teeth), np.zeros(0, dtype=np.int64))
                 else:
                     fill = np.asarray(_LINE_OF_ACTION + (_OFF_THE_LINE if run.lateral else ()))
                     steady = (_state_table(_steady_orbit(*at, lambda z: z[..., fill]), fill), fill)
