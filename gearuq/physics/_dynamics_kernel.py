@@ -8,8 +8,10 @@ contact-loss force law are the shared scalar functions of :mod:`._dynamics_scala
 
 The common step of a sub-step is integrated for a block of LANES samples at once, structure of
 arrays: each RK4 stage is one loop over the block's lanes, written in the kernel itself (vectorised
-by LLVM across the lanes; separate or inlined functions cost call overhead or much compile time),
-each lane with the force law of its own piece and the arithmetic of the numpy path in its order.
+by LLVM across the lanes; the loops as functions of their own cost call overhead or much compile time),
+each lane with the force law of its own piece and the arithmetic of the numpy path in its order. The
+small helpers the loops call are numba functions of their own, which LLVM inlines (numba's IR inlining
+gave the same machine code for some 10 s more compile).
 With contact loss the step is checked at its end and on the cubic interpolant of the deflection between
 its ends (a contact or a flight shorter than the step); only a sub-step that leaves its piece is
 handed to :func:`refine_substep`, which redoes it piece by piece. The step grid is the same for
@@ -146,7 +148,7 @@ _DDB_B = _DB_B + 1
 _ROWS = _DDB_B + 1
 
 
-@inline_jitable
+@jitable
 def _long_period_error(a1: float, b1: float, a2: float, b2: float, S1: float, C1: float, S2: float, C2: float,
                        w1: float, w2: float) -> tuple[float, float, float]:
     """e_l = A_l1 sin(omega1 t + phi1) + A_l2 sin(omega2 t + phi2), its rate and acceleration, from the sines
@@ -156,7 +158,7 @@ def _long_period_error(a1: float, b1: float, a2: float, b2: float, S1: float, C1
     return el1 + el2, w1 * (a1 * C1 - b1 * S1) + w2 * (a2 * C2 - b2 * S2), -(w1 * w1 * el1 + w2 * w2 * el2)
 
 
-@inline_jitable
+@jitable
 def _deflections(p: float, y1: float, y2: float, vp: float, vy1: float, vy2: float, e: float, ed: float, el: float,
                  eld: float, bl: float, ew: float, ewd: float) -> tuple[float, float, float, float]:
     """delta, delta' and the back-flank delta_b = delta + backlash + e_w, delta_b' at a stage state."""
@@ -165,7 +167,7 @@ def _deflections(p: float, y1: float, y2: float, vp: float, vy1: float, vy2: flo
     return d, dd, d + (bl + ew), dd + ewd
 
 
-@inline_jitable
+@jitable
 def _accelerations(mode: float, k: float, c: float, d: float, dd: float, db: float, ddb: float, kb: float,
                    cb1: float, cb2: float, Fs: float, im1: float, im2: float, ime: float, y1: float, y2: float,
                    vy1: float, vy2: float) -> tuple[float, float, float, float]:
@@ -174,7 +176,7 @@ def _accelerations(mode: float, k: float, c: float, d: float, dd: float, db: flo
     return F, (-cb1 * vy1 - kb * y1 - F) * im1, (-cb2 * vy2 - kb * y2 + F) * im2, (Fs - F) * ime
 
 
-@inline_jitable
+@jitable
 def _lateral_accelerations(F: float, mu: float, phi: float, kb: float, cb1: float, cb2: float, im1: float,
                            im2: float, x1: float, x2: float, vx1: float, vx2: float) -> tuple[float, float]:
     """The accelerations off the line of action, driven by the friction force F_f = mu phi F [spec 6]."""
@@ -182,7 +184,7 @@ def _lateral_accelerations(F: float, mu: float, phi: float, kb: float, cb1: floa
     return (-cb1 * vx1 - kb * x1 - Ff) * im1, (-cb2 * vx2 - kb * x2 + Ff) * im2
 
 
-@inline_jitable
+@jitable
 def _lane_parameters(pl: Array, l: int) -> tuple[float, ...]:
     """Lane ``l``'s parameters: k_b, c_b1, c_b2, F_s, mu, backlash, the long-period coefficients a1, b1, a2, b2 and
     the inverse masses 1/m1, 1/m2, 1/m_e (the loads of unused ones are removed by the compiler)."""
@@ -193,7 +195,7 @@ def _lane_parameters(pl: Array, l: int) -> tuple[float, ...]:
             pl[INVERSE_MASS_GEAR * LANES + l], pl[INVERSE_EQUIVALENT_MASS * LANES + l])
 
 
-@inline_jitable
+@jitable
 def _node_values(tl: Array, t: int) -> tuple[float, ...]:
     """The table fields of one lane at one node (``t`` = its offset in the block): k_m, k_m', c_m, c_m', e, e',
     e'', the friction share, e_w, e_w', e_w''."""
@@ -203,7 +205,7 @@ def _node_values(tl: Array, t: int) -> tuple[float, ...]:
             tl[t + WEAR_ERROR_RATE * LANES], tl[t + WEAR_ERROR_ACCELERATION * LANES])
 
 
-@inline_jitable
+@jitable
 def _state_deflections(W: Array, z: int, pl: Array, tl: Array, q: int, l: int, S1: float, C1: float, S2: float,
                        C2: float, w1: float, w2: float) -> tuple[float, float, float, float]:
     """delta, delta', delta_b, delta_b' of lane ``l``'s state in the rows from ``z`` (_Z or _T) with the tables at
@@ -216,7 +218,7 @@ def _state_deflections(W: Array, z: int, pl: Array, tl: Array, q: int, l: int, S
                         bl, ew, ewd)
 
 
-@inline_jitable
+@jitable
 def _step_ends(W: Array, l: int) -> tuple[float, ...]:
     """Lane ``l``'s piece and deflections at both ends of the common step: mode, delta_a, delta_a', delta_b,
     delta_b', and the back-flank delta_b, delta_b' at the end."""
@@ -250,7 +252,7 @@ def _lane_hermite_extrema(d0: float, v0: float, d1: float, v1: float, h: float) 
     return (val if (inside and val < lo) else lo), (val if (inside and val > hi) else hi)
 
 
-@inline_jitable
+@inline_jitable  # as a function of its own, the periodic orbit's run took about 1.5 times as long
 def _steady_value(sl: Array, o: int, rc1: float, rs1: float, rc2: float, rs2: float) -> float:
     """orbit + Re(e^(i theta1) u1) + Re(e^(i theta2) u2) of the parts (:data:`STEADY`) from ``sl[o]`` on, LANES
     apart, with (rc, rs) the cosine and sine of each shaft's phase in this mesh period."""
@@ -261,7 +263,7 @@ def _steady_value(sl: Array, o: int, rc1: float, rs1: float, rc2: float, rs2: fl
 
 def kernel_cached() -> bool:
     """Whether numba's on-disk cache holds :func:`simulate_kernel` compiled from this source file: its first call in
-    a process then loads it (about 0.3 s) instead of compiling it (about 20 s). False when it cannot tell."""
+    a process then loads it (about 0.3 s) instead of compiling it (about 17 s). False when it cannot tell."""
     return _numba_cache.holds(simulate_kernel)
 
 

@@ -58,19 +58,21 @@ try:
 
     # error_model 'numpy': a division by zero gives inf/nan instead of raising, which keeps the loops free of
     # exception branches (every division here is guarded or has a non-zero denominator by construction).
-    def inline_jitable(func: _F) -> _F:
-        """Compiled into the calling kernel (numba IR inlining): the small functions of the common step."""
-        return _register_jitable(inline="always", error_model="numpy")(func)
-
     def jitable(func: _F) -> _F:
-        """Compiled as a function of its own: the refinement, called for a few sub-steps only."""
+        """Compiled as a function of its own, which LLVM inlines into its caller where it is small (the helpers of
+        the common step): the same machine code as numba's IR inlining, with some 10 s less compile of the kernel."""
         return _register_jitable(error_model="numpy")(func)
+
+    def inline_jitable(func: _F) -> _F:
+        """Compiled into the calling kernel by numba (IR inlining), which costs compile time at every call site: only
+        where it measured faster than :func:`jitable`."""
+        return _register_jitable(inline="always", error_model="numpy")(func)
 except ImportError:  # pragma: no cover - numba is a dependency; the numpy path runs without it
 
-    def inline_jitable(func: _F) -> _F:
+    def jitable(func: _F) -> _F:
         return func
 
-    def jitable(func: _F) -> _F:
+    def inline_jitable(func: _F) -> _F:
         return func
 
 
@@ -194,7 +196,7 @@ def negative_fraction(d0: float, m0: float, d1: float, m1: float, lo: float, hi:
     return share
 
 
-@inline_jitable
+@jitable
 def force(mode: float, k: float, c: float, d: float, dd: float, db: float, ddb: float) -> float:
     """Mesh force [N] of the piece ``mode`` at deflection ``d``, rate ``dd`` (back flank: ``db``, ``ddb``)."""
     if mode == DRIVE or mode == LINEAR:
@@ -204,7 +206,7 @@ def force(mode: float, k: float, c: float, d: float, dd: float, db: float, ddb: 
     return 0.0
 
 
-@inline_jitable
+@jitable
 def force_rate(mode: float, k: float, kd: float, c: float, cd: float, d: float, dd: float, ddd: float, db: float,
                ddb: float, dddb: float) -> float:
     """Time derivative of :func:`force` on the piece ``mode`` [N/s] (k and c vary in time too)."""
@@ -215,7 +217,7 @@ def force_rate(mode: float, k: float, kd: float, c: float, cd: float, d: float, 
     return 0.0
 
 
-@inline_jitable
+@jitable
 def mode_of(d: float, dd: float, db: float, ddb: float, k: float, c: float) -> int:
     """The piece of the contact-loss force law that the state is in (DRIVE, BACK or FREE)."""
     if d > 0.0 and k * d + c * dd > 0.0:

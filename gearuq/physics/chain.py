@@ -226,7 +226,7 @@ def paper_grid_inputs() -> dict[str, NDArray[np.float64]]:
 
 
 def kernels_cached() -> bool:
-    """Whether numba's on-disk cache holds the chain's dynamics kernel (about 20 s to compile) and its contact solve
+    """Whether numba's on-disk cache holds the chain's dynamics kernel (about 17 s to compile) and its contact solve
     (about 3 s), compiled from their sources (the other kernels take about 1 s)."""
     from ._dynamics_kernel import kernel_cached
     from ._stiffness_kernel import kernel_cached as contact_cached
@@ -241,7 +241,7 @@ KERNEL_PARTS = ("dynamics", "others")
 def compile_kernels(part: str = "all") -> None:
     """Compile (or load) the chain's numba kernels, and leave them in numba's on-disk cache.
 
-    ``part``: ``'dynamics'``, the dynamics kernel (about 19 s; one sample with contact loss, on the numpy contact
+    ``part``: ``'dynamics'``, the dynamics kernel (about 17 s; one sample with contact loss, on the numpy contact
     solve) and its gather of lane blocks; ``'others'``, the contact solve and VMD (about 3.4 s); each with the types
     of a chain evaluation. ``'all'``: both, one after the other. The study layer runs the two parts in processes of
     their own while a cold run starts its workers (on two cores the others then cost no wall time).

@@ -179,7 +179,7 @@ class GearChainModel:
 
         if kernels_cached():
             return []
-        # the dynamics kernel (about 19 s) and the others (about 3.4 s) side by side: the others cost no wall time
+        # the dynamics kernel (about 17 s) and the others (about 3.4 s) side by side: the others cost no wall time
         return [[sys.executable, "-c", f"from gearuq.physics.chain import compile_kernels; compile_kernels({part!r})"]
                 for part in KERNEL_PARTS]
 

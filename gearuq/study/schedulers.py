@@ -614,7 +614,7 @@ class Session:
 
     def _compile_ahead(self, model: Model) -> None:
         """With cold kernels, compile them once, in processes of their own side by side, while the local cluster
-        starts: the workers then load them, instead of every worker compiling them itself (about 20 s each). Only an
+        starts: the workers then load them, instead of every worker compiling them itself (about 17 s each). Only an
         optimisation: a command that cannot start, or fails, leaves the workers to compile for themselves."""
         if self.scheduler != "local" or self._compilers:
             return
