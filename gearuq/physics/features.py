@@ -128,7 +128,9 @@ def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_er
     ew = wear_error[:, grid.node_index]  # (n, n_sub, 3)
     basis = np.exp(-2j * np.pi * harmonics[:, None, None] * u[None])  # (H, n_sub, 3)
     simpson = np.array([1.0, 4.0, 1.0]) / 6.0
-    E = np.einsum("nsj,hsj,j,s->nh", ew, basis, simpson, w)
+    weights = (basis * simpson * w[:, None]).reshape(harmonics.size, -1)  # (H, n_sub * 3): Simpson per sub-step
+    flat = ew.reshape(ew.shape[0], -1)
+    E = flat @ weights.real.T + 1j * (flat @ weights.imag.T)  # two matrix products (einsum's loops: 15x slower)
     c[:, harmonics * record_meshes] -= E
     return c
 
