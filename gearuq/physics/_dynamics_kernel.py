@@ -11,7 +11,7 @@ arrays: each RK4 stage is one loop over the block's lanes, written in the kernel
 by LLVM across the lanes; the loops as functions of their own cost call overhead or much compile time),
 each lane with the force law of its own piece and the arithmetic of the numpy path in its order. The
 small helpers the loops call are numba functions of their own, which LLVM inlines (numba's IR inlining
-gave the same machine code for some 10 s more compile).
+gave the same results, bit for bit and as fast, for some 10 s more compile).
 With contact loss the step is checked at its end and on the cubic interpolant of the deflection between
 its ends (a contact or a flight shorter than the step); only a sub-step that leaves its piece is
 handed to :func:`refine_substep`, which redoes it piece by piece. The step grid is the same for

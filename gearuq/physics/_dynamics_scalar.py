@@ -60,7 +60,8 @@ try:
     # exception branches (every division here is guarded or has a non-zero denominator by construction).
     def jitable(func: _F) -> _F:
         """Compiled as a function of its own, which LLVM inlines into its caller where it is small (the helpers of
-        the common step): the same machine code as numba's IR inlining, with some 10 s less compile of the kernel."""
+        the common step): the same results as numba's IR inlining, bit for bit and as fast (measured), with some 10 s
+        less compile of the kernel."""
         return _register_jitable(error_model="numpy")(func)
 
     def inline_jitable(func: _F) -> _F:
