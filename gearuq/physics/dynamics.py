@@ -306,7 +306,7 @@ class DynamicResponse:
 def _long_period_basis(grid: IntegrationGrid, geometry: MeshGeometry, teeth: int,
                        periods: int | None = None) -> tuple[NDArray, NDArray]:
     """sin and cos of 2 pi (j + u) / z at every stage node for the z mesh periods of one revolution (or the first
-    ``periods`` of them), (z, n_sub, 3)."""
+    ``periods`` of them), (z or periods, n_sub, 3)."""
     phases = np.stack([grid.start, 0.5 * (grid.start + grid.end), grid.end], axis=-1)
     ang = 2.0 * np.pi * (np.arange(teeth if periods is None else periods)[:, None, None] + phases[None]) / teeth
     return np.sin(ang), np.cos(ang)
@@ -484,6 +484,16 @@ def _lateral_radius(par: NDArray[np.float64], mesh_period: float) -> NDArray[np.
     return out
 
 
+def _long_period_forcings(par: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """The long-period coefficients (rows, 4: :data:`_LONG_PERIOD`) of each shaft's error alone and of its quadrature
+    (a sin + b cos -> b sin - a cos), the other shaft's zero, for parameter rows ``par``: pinion, pinion quadrature,
+    gear, gear quadrature, the order of the one-period runs of :func:`_periodic_state` and :func:`_steady_orbit`."""
+    a1, b1, a2, b2 = (par[:, m] for m in _LONG_PERIOD)
+    zero = np.zeros(par.shape[0])
+    return tuple(np.stack(values, axis=1) for values in ((a1, b1, zero, zero), (b1, -a1, zero, zero),
+                                                         (zero, zero, a2, b2), (zero, zero, b2, -a2)))
+
+
 def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np.float64],
                     z_static: NDArray[np.float64], teeth: tuple[int, int],
                     record_start: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
@@ -515,13 +525,10 @@ def _periodic_state(run: _Integrator, tables: NDArray[np.float64], par: NDArray[
     z0 = z_static[rows].copy()
     perturbed = (copy >= 1) & (copy <= k)
     z0[perturbed, states[copy[perturbed] - 1]] += sizes[rows[perturbed], copy[perturbed] - 1]
-    a1, b1, a2, b2 = (par[rows, m] for m in _LONG_PERIOD)
     long_period = np.zeros((rows.size, 4))
-    zero = np.zeros(rows.size)
-    for c, values in enumerate(((a1, b1, zero, zero), (b1, -a1, zero, zero), (zero, zero, a2, b2),
-                                (zero, zero, b2, -a2))):
+    for c, values in enumerate(_long_period_forcings(par[rows])):
         mine = copy == 1 + k + c
-        long_period[mine] = _LONG_PERIOD_GAIN * np.stack(values, axis=1)[mine]
+        long_period[mine] = _LONG_PERIOD_GAIN * values[mine]
     p = par[rows].copy()
     p[:, _LONG_PERIOD] = long_period
     _, _, ends = run.run(tables, rows, p, z0, 0, 1, 0, False, False, force_stats=False)
@@ -575,18 +582,15 @@ def _steady_orbit(run: _Integrator, tables: NDArray[np.float64], par: NDArray[np
     n = z_mesh.shape[0]
     rows, copy = _replicated(n, layout.N_STEADY, run.lanes)
     z0 = z_mesh[rows].copy()
-    a1, b1, a2, b2 = (par[rows, m] for m in _LONG_PERIOD)
-    zero = np.zeros(rows.size)
     long_period = np.zeros((rows.size, 4))
-    for part, shaft, imaginary, values in (
-            (layout.STEADY_PINION_REAL, 0, False, (a1, b1, zero, zero)),
-            (layout.STEADY_PINION_IMAGINARY, 0, True, (b1, -a1, zero, zero)),
-            (layout.STEADY_GEAR_REAL, 1, False, (zero, zero, a2, b2)),
-            (layout.STEADY_GEAR_IMAGINARY, 1, True, (zero, zero, b2, -a2))):
+    for (part, shaft, imaginary), values in zip(
+            ((layout.STEADY_PINION_REAL, 0, False), (layout.STEADY_PINION_IMAGINARY, 0, True),
+             (layout.STEADY_GEAR_REAL, 1, False), (layout.STEADY_GEAR_IMAGINARY, 1, True)),
+            _long_period_forcings(par[rows]), strict=True):
         mine = copy == part
         c = amplitudes[rows[mine], shaft]
         z0[mine] += _LONG_PERIOD_GAIN * (c.imag if imaginary else c.real)
-        long_period[mine] = _LONG_PERIOD_GAIN * np.stack(values, axis=1)[mine]
+        long_period[mine] = _LONG_PERIOD_GAIN * values[mine]
     p = par[rows].copy()
     p[:, _LONG_PERIOD] = long_period
     nodes = np.empty((rows.size, run.n_sub, layout.N_STATE))
