@@ -6,8 +6,10 @@ For the main study's model (preset 'paper' with contact loss) and samples over i
 process with warm caches, :func:`gearuq.physics.dynamics.simulate` integrates a chunk in up to six
 runs of the compiled kernel: the monodromy matrices of the periodic start (11 start states per
 sample, one mesh period), the mesh-periodic orbit (one period), the steady orbits of the samples that
-keep clear of the flank's edge (5 one-period runs each) and their record synthesised from them (no
-RK4 stages, no checks for a switch of the force law), the record of those near
+keep clear of the flank's edge (5 one-period runs each) and their record's statistics in closed form from
+them (no kernel run: ``_closed_form_statistics``, timed as a run of its own; or, where the closed form does
+not hold, the record synthesised from them in the kernel, with no RK4 stages and no checks for a switch
+of the force law), the record of those near
 it (with the checks), and the transient and record of the samples that separate, from static
 equilibrium (with the checks and the refinement of every sub-step that switches the law). The
 script prints, per run (median over ``--repeats`` evaluations of the same chunk): its samples, mesh
@@ -73,7 +75,16 @@ def main() -> None:
                     bool(contact_loss), seconds, switches))
         return out
 
+    closed_form = dynamics._closed_form_statistics
+
+    def timed_closed_form(parts, h_sub, first, meshes, teeth, contact_loss):  # type: ignore[no-untyped-def]
+        t0 = time.perf_counter()
+        out = closed_form(parts, h_sub, first, meshes, teeth, contact_loss)
+        log.append(("record, clear (closed form)", parts.shape[0], meshes, False, time.perf_counter() - t0, 0.0))
+        return out
+
     dynamics._Integrator.run = timed  # type: ignore[method-assign]
+    dynamics._closed_form_statistics = timed_closed_form
     runs, stage = [], []
     try:
         for _ in range(args.repeats):
@@ -84,6 +95,7 @@ def main() -> None:
             stage.append(t["dynamics"])
     finally:
         dynamics._Integrator.run = original  # type: ignore[method-assign]
+        dynamics._closed_form_statistics = closed_form
     n = args.samples
     dyn = statistics.median(stage)
     print(f"dynamics stage: {1e3 * dyn / n:.3f} ms per evaluation on one core ({n} samples, median of "

@@ -39,24 +39,27 @@ long-period errors use exact sines. The record starts after ``transient_meshes``
 periods: in the linear mesh's exact periodic steady state (:func:`_periodic_state`)
 for a sample that keeps contact, else after integrating them from static
 equilibrium with the mean stiffness (``initial_state`` of :func:`simulate`). The
-record of a sample that keeps clear of the flank's edge is not stepped: it is
-synthesised from the steady orbit over one mesh period (:func:`_steady_orbit`),
-the same to rounding.
+record of a sample that keeps clear of the flank's edge is not stepped: it follows
+from the steady orbit over one mesh period (:func:`_steady_orbit`), the same to
+rounding; for the deflection alone its statistics and spectrum in closed form
+(:mod:`._steady_record`), else synthesised by the kernel without RK4 stages.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Collection, Mapping
-from dataclasses import dataclass
-from functools import lru_cache
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
+import scipy.fft as sfft
 from numpy.typing import ArrayLike, NDArray
 
 from . import _dynamics_layout as layout
 from ._dynamics_layout import STATS
+from ._steady_record import SteadyRecord, closed_form, deflection_extrema, deflection_integrals, turns
 from .geometry import MeshGeometry
 from .params import GearPair, ModelSettings
 from .stiffness import MeshStiffness, PhaseGrid, phase_grid
@@ -281,26 +284,55 @@ def dynamic_parameters(pair: GearPair, geometry: MeshGeometry, values: Mapping[s
     )
 
 
+#: Rows of the record transformed at a time in :meth:`DynamicResponse.fourier`.
+_FFT_ROWS = 64
+
+
 @dataclass(frozen=True)
 class DynamicResponse:
     """What the integrator returns for the kept window.
 
     time : (n_time,) times of the uniform record [s] (M per mesh period)
     deflection : (n_samples, n_time) mesh deflection delta at the uniform nodes [m]
-        (at a jump instant, the value just after the jump)
+        (at a jump instant, the value just after the jump); the rows of ``steady`` are synthesised when it is
+        first read
     mesh_force, pinion_displacement : (n_samples, n_time) or None (only when series are kept)
     stats : dict name -> (n_samples,) continuous-time statistics of the record (names: :data:`STATS`)
     duration : length of the kept window [s]
     sample_rate : M f_m [Hz]
+    record : (n_samples, n_time) the deflection as integrated: the rows of ``steady`` are not written
+    steady : the samples whose record is held in closed form (:func:`simulate`'s ``record='closed'``), or None
     """
 
     time: NDArray[np.float64]
-    deflection: NDArray[np.float64]
+    record: NDArray[np.float64] = field(repr=False)
     mesh_force: NDArray[np.float64] | None
     pinion_displacement: NDArray[np.float64] | None
     stats: dict[str, NDArray[np.float64]]
     duration: float
     sample_rate: float
+    steady: SteadyRecord | None = None
+
+    @cached_property
+    def deflection(self) -> NDArray[np.float64]:
+        if self.steady is not None and self.steady.rows.size:
+            self.record[self.steady.rows] = self.steady.values()
+        return self.record
+
+    def fourier(self, n_bins: int) -> NDArray[np.complex128]:
+        """The deflection's Fourier coefficients over the record, c_k = 1/N sum_t delta_t e^(-2 pi i k t / N),
+        k = 0 .. n_bins - 1 (bin k <-> k / duration), (n_samples, n_bins): by FFT of the integrated rows, and
+        in closed form for those of ``steady`` (:meth:`SteadyRecord.fourier`), whose record is never formed."""
+        n, n_time = self.record.shape
+        c = np.empty((n, n_bins), dtype=complex)
+        rows = np.arange(n)
+        if self.steady is not None:
+            rows = np.setdiff1d(rows, self.steady.rows)
+            c[self.steady.rows] = self.steady.fourier(n_bins)
+        for lo in range(0, rows.size, _FFT_ROWS):  # rows at a time: each transform is several times the bins kept
+            block = rows[lo:lo + _FFT_ROWS]
+            c[block] = sfft.rfft(self.record[block], axis=-1)[:, :n_bins] / n_time
+        return c
 
 
 def _long_period_basis(grid: IntegrationGrid, geometry: MeshGeometry, teeth: int,
@@ -447,6 +479,10 @@ _MARGINAL = 1e-6
 #: Share of its own maximum that a sample's deflection and force keep on its mesh-periodic orbit, above which the
 #: record is integrated with the linear law (no checks for a switch of the contact-loss law).
 _CLEARANCE = 0.01
+#: The statistics of the integrals of delta^k, k = 1 .. 4, and of time and switches off the drive flank.
+_DEFLECTION_POWERS = [layout.DEFLECTION_INTEGRAL, layout.DEFLECTION_SQUARE_INTEGRAL, layout.DEFLECTION_CUBE_INTEGRAL,
+                      layout.DEFLECTION_FOURTH_INTEGRAL]
+_OFF_THE_DRIVE_FLANK = [layout.NEGATIVE_TIME, layout.BACK_CONTACT_TIME, layout.CONTACT_SWITCHES]
 _LONG_PERIOD = [layout.LONG_SIN_PINION, layout.LONG_COS_PINION, layout.LONG_SIN_GEAR, layout.LONG_COS_GEAR]
 #: The long-period errors' responses are found as differences of one-period runs with and without them, with the
 #: errors scaled by this power of two (exact, and undone exactly): the difference is then far larger than the
@@ -611,12 +647,13 @@ def _state_table(parts: NDArray[np.float64], fill: NDArray[np.int64]) -> list[ND
     return [parts[:, c, :, k] for k in range(fill.size) for c in range(layout.N_STEADY)]
 
 
-def _deflection_table(parts: NDArray[np.float64], error: NDArray[np.float64], error_rate: NDArray[np.float64],
+def _deflection_parts(parts: NDArray[np.float64], error: NDArray[np.float64], error_rate: NDArray[np.float64],
                       par: NDArray[np.float64], phases: tuple[NDArray[np.complex128], NDArray[np.complex128]],
-                      teeth: tuple[int, int]) -> list[NDArray[np.float64]]:
-    """The steady tables of a record of the deflection alone: per sub-step, the parts of delta and delta' at its
-    start and at its end (:data:`._dynamics_layout.STEADY_DEFLECTION`), the fields (n, n_sub) row-major, from the
-    parts of p + y1 - y2 and its rate (n, N_STEADY, n_sub, 2: :func:`_relative_coordinate`).
+                      teeth: tuple[int, int]) -> NDArray[np.complex128]:
+    """The steady parts of a record of the deflection alone: per sub-step, the parts (orbit, pinion, gear) of
+    delta and delta' at its start and at its end, (n, N_STEADY_DEFLECTION, 3, n_sub) in the order of
+    :data:`._dynamics_layout.STEADY_DEFLECTION` (the orbit's real), from the parts of p + y1 - y2 and its rate
+    (n, N_STEADY, n_sub, 2: :func:`_relative_coordinate`).
 
     delta = p + y1 - y2 - (e + e_l), with the error e (and its rate) at the sub-step's start and end nodes of the
     tables (one-sided at a jump) and e_l = Re((b - i a) e^(i omega t)) of each shaft, whose rate is
@@ -652,14 +689,45 @@ def _deflection_table(parts: NDArray[np.float64], error: NDArray[np.float64], er
             el = coefficient[shaft - 1][:, :, end]
             v[:, shaft] -= 1j * w[shaft - 1][:, None] * el if rated else el
         fields[f] = v
+    return np.stack([fields[f] for f in range(layout.N_STEADY_DEFLECTION)], axis=1)
+
+
+def _deflection_table(parts: NDArray[np.complex128]) -> list[NDArray[np.float64]]:
+    """The kernel's steady tables of :func:`_deflection_parts`: the fields (n, n_sub), row-major."""
     table_fields: list[NDArray[np.float64]] = []
     for f in range(layout.N_STEADY_DEFLECTION):
-        v = fields[f]
+        v = parts[:, f]
         by_part = {layout.STEADY_ORBIT: v[:, 0].real, layout.STEADY_PINION_REAL: v[:, 1].real,
                    layout.STEADY_PINION_IMAGINARY: v[:, 1].imag, layout.STEADY_GEAR_REAL: v[:, 2].real,
                    layout.STEADY_GEAR_IMAGINARY: v[:, 2].imag}
         table_fields.extend(np.ascontiguousarray(by_part[c]) for c in range(layout.N_STEADY))
     return table_fields
+
+
+def _uniform_substeps(grid: IntegrationGrid) -> NDArray[np.int64]:
+    """The sub-step that starts at each uniform node of a mesh period (M,): the record takes its start value."""
+    recorded = np.flatnonzero(grid.record >= 0)
+    out = np.empty(grid.steps_per_mesh, dtype=np.int64)
+    out[grid.record[recorded]] = recorded
+    return out
+
+
+def _closed_form_statistics(parts: NDArray[np.complex128], h_sub: NDArray[np.float64], first: int, meshes: int,
+                            teeth: tuple[int, int], contact_loss: bool
+                            ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """The deflection's statistics over the record of the samples of ``parts`` (:func:`_deflection_parts`) in
+    closed form (:mod:`._steady_record`): which samples keep the deflection positive (above half the clearance
+    margin of their maximum with ``contact_loss``, as the synthesised record's check), and their statistics
+    (k, N_STATS), those of the other groups NaN. Positive throughout, no time in tension or on the back flank
+    and no switch: zero, as the kernel leaves them. ``h_sub`` the sub-steps [s], as the kernel's."""
+    lo, hi = deflection_extrema(parts, h_sub, (turns(first, meshes, teeth[0]), turns(first, meshes, teeth[1])))
+    done = lo > (0.5 * _CLEARANCE * hi if contact_loss else 0.0)
+    st = np.full((int(done.sum()), layout.N_STATS), np.nan)
+    st[:, layout.DEFLECTION_MAX], st[:, layout.DEFLECTION_MIN] = hi[done], lo[done]
+    st[:, layout.DEFLECTION_ABS_MAX] = np.where(hi[done] > -lo[done], hi[done], -lo[done])
+    st[:, _DEFLECTION_POWERS] = deflection_integrals(parts[done], h_sub, meshes)
+    st[:, _OFF_THE_DRIVE_FLANK] = 0.0
+    return done, st
 
 
 def _batch_integrator(geometry: MeshGeometry, grid: IntegrationGrid, tables: DynamicTables,
@@ -699,7 +767,7 @@ def simulate(
     statistics: Collection[str] | None = None,
     backend: str = "auto",
     initial_state: str = "periodic",
-    steady_record: bool = True,
+    record: str = "closed",
 ) -> DynamicResponse:
     """Integrate the dynamic model for a batch of samples and record the kept window.
 
@@ -729,14 +797,20 @@ def simulate(
         included), which removes the transient's cost and its residual; the others (their periodic orbit
         leaves the flank, their record switches the force law, or they have no attracting periodic state)
         start static, as above. The record is the same window of time either way.
-    steady_record : bool
-        With the periodic start, the record of a sample that keeps clear of the flank's edge (the linear law
-        throughout) is synthesised from its steady orbit over one mesh period (:func:`_steady_orbit`) instead of
-        integrated step by step: the same record and statistics to rounding, for about half the cost. False
-        integrates it (a cross-check).
+    record : {'closed', 'synthesised', 'integrated'}
+        How the record of a sample clear of the flank's edge (with the periodic start; the linear law throughout)
+        is made. 'synthesised': from its steady orbit over one mesh period (:func:`_steady_orbit`), step by step
+        in the kernel without RK4 stages; 'integrated': RK4 step by step (a cross-check). 'closed' (default): for
+        the deflection alone (no series, no other group), its statistics and Fourier coefficients in closed form
+        from that orbit (:mod:`._steady_record`; the record itself only when ``deflection`` is read) when the
+        pair's phase sums allow it and the deflection stays positive (above 0.5 % of its maximum with contact
+        loss), else as 'synthesised'. All three give the same record and statistics to rounding; 'closed' and
+        'synthesised' give the same extrema and record bit for bit.
     """
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend must be one of 'auto', 'numba', 'numpy'; got {backend!r}")
+    if record not in ("closed", "synthesised", "integrated"):
+        raise ValueError(f"record must be one of 'closed', 'synthesised', 'integrated'; got {record!r}")
     if initial_state not in ("periodic", "static"):
         raise ValueError(f"initial_state must be 'periodic' or 'static'; got {initial_state!r}")
     if transient_meshes < 0 or record_meshes < 1:
@@ -754,6 +828,7 @@ def simulate(
                                            force_stats="force" in groups, motion_stats="motion" in groups)
     everyone = np.arange(n)
     static = everyone
+    synthesised: SteadyRecord | None = None
     if initial_state == "periodic":
         batch = run.tables()
         z_mesh, z_record, attracting, amplitudes = _periodic_state(
@@ -772,11 +847,11 @@ def simulate(
             clear = lasting[far]
         # each run writes its records straight into the samples' rows of ``uniform``; a sample that a later run
         # takes over (it came near the edge, or switched the law) is written again there, and the static run is last
+        closed = np.zeros(0, dtype=np.int64)  # the samples whose record is in closed form
         if clear.size:
-            clear_tables = run.tables(clear)
             steady = None
-            if steady_record:
-                at = (run, clear_tables, par[clear], z_mesh[clear], amplitudes[clear])  # the steady orbits of these
+            if record != "integrated":
+                at = (run, run.tables(clear), par[clear], z_mesh[clear], amplitudes[clear])  # their steady orbits
                 if groups == {"deflection"} and not keep_series:  # the deflection alone: a table of it
                     teeth = (geometry.pinion.teeth, geometry.gear.teeth)
                     # e^(i phi) at the stage nodes of the first mesh period (the kernel's basis has every period)
@@ -784,12 +859,24 @@ def simulate(
                                                                 for z in teeth))
                     error = np.broadcast_to(tables.error, tables.stiffness.shape)[clear]
                     error_rate = np.broadcast_to(tables.error_rate, tables.stiffness.shape)[clear]
-                    steady = (_deflection_table(_steady_orbit(*at, _relative_coordinate), error, error_rate,
-                                                par[clear], (phases[0], phases[1]), teeth), np.zeros(0, dtype=np.int64))
+                    parts = _deflection_parts(_steady_orbit(*at, _relative_coordinate), error, error_rate,
+                                              par[clear], (phases[0], phases[1]), teeth)
+                    if record == "closed" and closed_form(teeth, record_meshes):
+                        done, st = _closed_form_statistics(parts, (grid.end - grid.start) / fm, transient_meshes,
+                                                           record_meshes, teeth, contact_loss)
+                        stats[clear[done]] = st
+                        closed = clear[done]
+                        synthesised = SteadyRecord(closed, parts[done][:, layout.STEADY_DEFLECTION_START][
+                            ..., _uniform_substeps(grid)], transient_meshes, record_meshes, teeth)
+                        # with contact loss, the others come near the edge: integrated with the checks, below
+                        keep_clear = np.zeros(clear.size, dtype=bool) if contact_loss else ~done
+                        parts, clear = parts[keep_clear], clear[keep_clear]
+                    steady = (_deflection_table(parts), np.zeros(0, dtype=np.int64))
                 else:
                     fill = np.asarray(_LINE_OF_ACTION + (_OFF_THE_LINE if run.lateral else ()))
                     steady = (_state_table(_steady_orbit(*at, lambda z: z[..., fill]), fill), fill)
-            st = run.run(clear_tables, np.arange(clear.size), par[clear], z_record[clear], transient_meshes,
+        if clear.size:
+            st = run.run(run.tables(clear), np.arange(clear.size), par[clear], z_record[clear], transient_meshes,
                          transient_meshes, record_meshes, False, keep_series, into=(uniform, clear),
                          steady=steady)[1]
             inside = np.ones(clear.size, dtype=bool)
@@ -797,6 +884,7 @@ def simulate(
                 inside = st[:, layout.DEFLECTION_MIN] > 0.5 * _CLEARANCE * st[:, layout.DEFLECTION_MAX]
             stats[clear[inside]] = st[inside]
             clear = clear[inside]
+        clear = np.concatenate([closed, clear])
         if contact_loss:
             lasting = np.setdiff1d(lasting, clear)
             st = run.run(run.tables(lasting), np.arange(lasting.size), par[lasting], z_record[lasting],
@@ -818,12 +906,13 @@ def simulate(
     time = (transient_meshes + np.arange(n_time) / M) / fm
     return DynamicResponse(
         time=time,
-        deflection=uniform[layout.RECORD_DEFLECTION],
+        record=uniform[layout.RECORD_DEFLECTION],
         mesh_force=uniform[layout.RECORD_MESH_FORCE] if keep_series else None,
         pinion_displacement=uniform[layout.RECORD_PINION_DISPLACEMENT] if keep_series else None,
         stats={name: stats[:, m] for m, name in enumerate(STATS)},
         duration=record_meshes / fm,
         sample_rate=M * fm,
+        steady=synthesised,
     )
 
 

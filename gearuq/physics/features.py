@@ -95,10 +95,6 @@ def path_average(grid: IntegrationGrid, values: Array) -> Array:
     return (new + old) / (1.0 + np.sum(w[0, double]))
 
 
-#: Rows of the record transformed at a time in :func:`deflection_fourier`.
-_FFT_ROWS = 64
-
-
 def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_error: Array, n_bins: int,
                        record_meshes: int) -> NDArray[np.complex128]:
     """Fourier coefficients c_k of delta over the record, k = 0..n_bins-1 (bin k <-> k / record length).
@@ -116,11 +112,7 @@ def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_er
     rec = grid.record >= 0
     start_node[grid.record[rec]] = grid.node_index[rec, 0]
     ew_uniform = wear_error[:, start_node]  # (n, M): e_w at each uniform node (the side the kernel used)
-    n, n_time = response.deflection.shape
-    c = np.empty((n, n_bins), dtype=complex)
-    for lo in range(0, n, _FFT_ROWS):  # rows at a time: each transform is several times the bins kept
-        c[lo:lo + _FFT_ROWS] = sfft.rfft(response.deflection[lo:lo + _FFT_ROWS], axis=-1)[:, :n_bins]
-    c /= n_time
+    c = response.fourier(n_bins)
     harmonics = np.arange(0, (n_bins - 1) // record_meshes + 1)
     c[:, harmonics * record_meshes] += sfft.rfft(ew_uniform, axis=-1)[:, harmonics] / M
     w = grid.end - grid.start

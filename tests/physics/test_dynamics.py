@@ -15,6 +15,7 @@ from gearuq.physics.dynamics import (
     natural_frequencies,
     simulate,
 )
+from gearuq.physics.features import deflection_fourier
 from gearuq.physics.geometry import mesh_geometry
 from gearuq.physics.outputs import OUTPUTS
 from gearuq.physics.params import preset
@@ -242,7 +243,7 @@ def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(mon
 
     monkeypatch.setattr(dynamics._Integrator, "run", spy)
     # both records integrated step by step (the steady record would differ from the checked one by rounding)
-    monkeypatch.setattr(chain, "simulate", functools.partial(simulate, steady_record=False))
+    monkeypatch.setattr(chain, "simulate", functools.partial(simulate, record="integrated"))
     fast = evaluate_chain(inputs, cfg, series=("time",))
     records = calls[2:]  # after the monodromy and the orbit
     assert records[0][1] is False and records[0][0] >= 12  # most skip the checks
@@ -253,7 +254,7 @@ def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(mon
 
 
 @pytest.mark.parametrize(("contact_loss", "outputs", "backend", "n"), [
-    (True, ["vibration_max", "vibration_rms", "contact_loss_fraction"], "numba", 48),  # the deflection's two rows
+    (True, ["vibration_max", "vibration_rms", "contact_loss_fraction", "imf1_max"], "numba", 48),  # deflection alone
     (True, ["deflection", "mesh_force_max", "pinion_displacement_rms", "pinion_displacement_x_rms",
             "transmission_error_pp"], "numba", 48),  # every state, the series and every group
     (False, ["deflection", "vibration_max", "mesh_force_rms", "kurtosis"], "numba", 48),
@@ -263,7 +264,9 @@ def test_samples_far_from_the_flanks_edge_skip_the_switch_checks_bit_for_bit(mon
 def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, outputs, backend, n, monkeypatch):
     """A sample clear of the flank's edge has its record synthesised from its steady orbit over one mesh period
     (five one-period runs) instead of 120 integrated mesh periods: every statistic and the record itself agree with
-    the integrated ones to rounding, for the deflection alone (a table of it, no state) and with every state."""
+    the integrated ones to rounding, for the deflection alone (a table of it, no state; by default in closed form,
+    the record formed only when read) and with every state. The closed form and the kernel's synthesis of the
+    same tables give the same extrema and record bit for bit, and the same spectrum to rounding."""
     import gearuq.physics.chain as chain
     import gearuq.physics.dynamics as dynamics
 
@@ -271,36 +274,64 @@ def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, ou
     inputs = {"D": rng.uniform(1.40, 1.60, n), "G": np.exp(rng.uniform(np.log(3e-12), np.log(1.1e-11), n)),
               "torque": rng.uniform(35.0, 65.0, n), "meshing_count": rng.uniform(0.5e8, 1.5e8, n)}
     cfg = preset("paper", contact_loss=contact_loss)
-    responses, synthesised = {}, []
+    responses, synthesised, spectra = {}, {}, {}
     run = dynamics._Integrator.run
+    record = "integrated"
 
     def spy(self, *args, **kwargs):
         if kwargs.get("steady") is not None:
-            synthesised.append((args[1].size, kwargs["steady"][1].size))  # (samples, state rows synthesised)
+            synthesised.setdefault(record, []).append((args[1].size, kwargs["steady"][1].size))  # (samples, rows)
         return run(self, *args, **kwargs)
 
+    def fourier(grid, response, *args):
+        spectra[record] = deflection_fourier(grid, response, *args)
+        return spectra[record]
+
     monkeypatch.setattr(dynamics._Integrator, "run", spy)
-    for steady in (True, False):
-        def keep(*args, steady=steady, **kwargs):
-            responses[steady] = simulate(*args, steady_record=steady, **kwargs)
-            return responses[steady]
+    monkeypatch.setattr(chain, "deflection_fourier", fourier)
+    # the numpy path's synthesis steps 120 mesh periods in Python, as slow as integrating: compared with numba's
+    records = ("closed", "synthesised", "integrated") if backend == "numba" else ("closed", "integrated")
+    for record in records:
+        def keep(*args, record=record, **kwargs):
+            responses[record] = simulate(*args, record=record, **kwargs)
+            return responses[record]
         monkeypatch.setattr(chain, "simulate", keep)
         evaluate_chain(inputs, cfg, outputs=outputs, backend=backend)
-    assert len(synthesised) == 1 and synthesised[0][0] >= n // 2  # most samples had their record synthesised
     deflection_alone = not any(o == "deflection" or OUTPUTS[o].statistics != "deflection" for o in outputs)
-    assert (synthesised[0][1] == 0) == deflection_alone  # a table of the deflection, or the state's rows
-    a, b = responses[True], responses[False]
-    for name in a.stats:
-        x, y = a.stats[name], b.stats[name]
-        assert np.array_equal(np.isnan(x), np.isnan(y)), name
-        scale = np.nanmax(np.abs(y)) if np.any(np.isfinite(y)) else 1.0
-        assert np.nanmax(np.abs(x - y), initial=0.0) <= 1e-11 * max(scale, 1e-300), name
-        assert not np.array_equal(x, y) or name in ("contact_switches", "back_contact_time", "negative_time") \
-            or np.all(np.isnan(x))  # the two routes really differ, by rounding
-    for series in ("deflection", "mesh_force", "pinion_displacement"):
-        x, y = getattr(a, series), getattr(b, series)
-        if y is not None:
-            assert np.max(np.abs(x - y)) <= 1e-11 * np.max(np.abs(y)), series
+    closed = responses["closed"].steady
+    in_closed_form = 0 if closed is None else closed.rows.size
+    by_kernel = synthesised.get("closed", [])  # the kernel's synthesis of the others' tables
+    assert sum(samples for samples, _ in by_kernel) + in_closed_form >= n // 2  # most are not integrated
+    if deflection_alone:  # in closed form, bar those whose deflection does not stay positive
+        assert in_closed_form >= n // 3 and all(rows == 0 for _, rows in by_kernel)
+        stays_positive = responses["closed"].stats["deflection_min"] > 0.0
+        assert np.all(stays_positive[closed.rows]) and sum(s for s, _ in by_kernel) <= np.sum(~stays_positive)
+    else:  # the state's rows
+        assert closed is None and len(by_kernel) == 1 and by_kernel[0][1] > 0
+    if "synthesised" in responses:
+        assert synthesised["synthesised"] == [(sum(s for s, _ in by_kernel) + in_closed_form, by_kernel[0][1] if
+                                               by_kernel else 0)]
+    for record in records[:-1]:
+        a, b = responses[record], responses["integrated"]
+        for name in a.stats:
+            x, y = a.stats[name], b.stats[name]
+            assert np.array_equal(np.isnan(x), np.isnan(y)), name
+            scale = np.nanmax(np.abs(y)) if np.any(np.isfinite(y)) else 1.0
+            assert np.nanmax(np.abs(x - y), initial=0.0) <= 1e-11 * max(scale, 1e-300), name
+            assert not np.array_equal(x, y) or name in ("contact_switches", "back_contact_time", "negative_time") \
+                or np.all(np.isnan(x))  # the two routes really differ, by rounding
+        for series in ("deflection", "mesh_force", "pinion_displacement"):
+            x, y = getattr(a, series), getattr(b, series)
+            if y is not None:
+                assert np.max(np.abs(x - y)) <= 1e-11 * np.max(np.abs(y)), series
+    if "synthesised" in responses:
+        a, b = responses["closed"], responses["synthesised"]
+        for name in ("deflection_max", "deflection_min", "deflection_abs_max"):
+            assert np.array_equal(a.stats[name], b.stats[name]), name
+        assert np.array_equal(a.deflection, b.deflection)
+        if deflection_alone:
+            x, y = spectra["closed"], spectra["synthesised"]
+            assert np.max(np.abs(x - y)) <= 1e-13 * np.max(np.abs(y)) and not np.array_equal(x, y)
 
 
 @pytest.mark.slow
