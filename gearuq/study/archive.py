@@ -458,8 +458,8 @@ class Archive:
     def read(self, name: str, sl: slice | None = None) -> NDArray[Any]:
         """The values of variable ``name`` (of samples or chunks ``sl``); text as Python strings."""
         arr = self._array(name)
-        whole = read_direct(arr) if sl is None else None  # the numeric variables, straight from their chunk files
-        values = np.asarray(whole if whole is not None else (arr[sl] if sl is not None else arr[...]))
+        direct = read_direct(arr, samples=sl)  # the numeric variables (whole chunks), straight from their chunk files
+        values = np.asarray(direct if direct is not None else (arr[sl] if sl is not None else arr[...]))
         if values.dtype.kind in "OST":
             return _decode_text(values)
         return values

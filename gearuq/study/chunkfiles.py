@@ -1,4 +1,4 @@
-"""Whole-array reads of an archive's per-sample variables straight from their chunk files.
+"""Whole-array (and whole-chunk) reads of an archive's per-sample variables straight from their chunk files.
 
 zarr-python reads an array chunk by chunk through its asynchronous codec pipeline, at about 0.4-0.5 ms per chunk
 on this machine. A study of 1,048,576 evaluations in chunks of 256 has 4,096 chunks per variable and 18
@@ -7,7 +7,8 @@ per-sample variables: reading what the analysis needs took 31 s, of 47 s for the
 simple form, which this module reads directly: the file of chunk ``i`` is ``NAME/c/i[/0...]``, holding the
 C-order little-endian bytes of the whole chunk compressed by zstd (zarr v3's ``bytes`` and ``zstd`` codecs), and
 a chunk without a file holds the fill value (zarr does not write chunks that equal it). That is about 80
-microseconds per chunk.
+microseconds per chunk. A run reads a chunk's inputs twice (the task's, then the hashes'): through zarr those reads
+took 10 ms per 256-sample chunk of the main study, from the files about 1.5 ms (``samples``, a slice of whole chunks).
 
 Anything else (text, sharding, other codecs or stores, chunks over more than the sample axis) returns None and the
 caller reads through zarr. The values are those zarr returns (``tests/study/test_chunkfiles.py`` compares them on
@@ -70,8 +71,10 @@ def _layout(arr: Any) -> tuple[Path, np.dtype[Any], tuple[int, ...]] | None:
     return Path(arr.store.root) / arr.path, dtype.newbyteorder("<"), chunks
 
 
-def read_direct(arr: Any, *, errors: dict[int, str] | None = None) -> NDArray[Any] | None:
-    """The whole of the zarr array ``arr`` read from its chunk files, or None when it is not of the simple form.
+def read_direct(arr: Any, *, errors: dict[int, str] | None = None, samples: slice | None = None
+                ) -> NDArray[Any] | None:
+    """The whole of the zarr array ``arr`` (or its ``samples``, a slice of whole chunks: the last may end at the
+    array's end) read from its chunk files, or None when it is not of the simple form or the slice is not.
 
     A chunk that does not decode raises :class:`ChunkUnreadable`; with ``errors`` given, its reason is put there by
     chunk index instead, its samples are left at the fill value, and the reading goes on."""
@@ -83,16 +86,23 @@ def read_direct(arr: Any, *, errors: dict[int, str] | None = None) -> NDArray[An
     folder, dtype, chunks = form
     n = int(arr.shape[0])
     if n == 0 or 0 in chunks:
-        return np.zeros(arr.shape, dtype=np.dtype(arr.dtype))
+        return None if samples is not None else np.zeros(arr.shape, dtype=np.dtype(arr.dtype))
     size = chunks[0]
-    n_chunks = -(-n // size)
+    first, last = 0, -(-n // size)
+    if samples is not None:
+        start, stop, step = samples.indices(n)
+        if step != 1 or start % size or stop <= start or (stop % size and stop != n):
+            return None
+        first, last = start // size, -(-stop // size)
+    n = min(n, last * size) - first * size
+    n_chunks = last - first
     expected = int(np.prod(chunks)) * dtype.itemsize
     out = np.full((n_chunks * size,) + tuple(arr.shape[1:]), arr.fill_value, dtype=dtype)
     flat = out.reshape(n_chunks, -1)
     codec = Zstd()
     tail = (0,) * (arr.ndim - 1)
     encode = arr.metadata.encode_chunk_key
-    for c in range(n_chunks):
+    for k, c in enumerate(range(first, last)):
         why = ""
         try:
             data = (folder / encode((c,) + tail)).read_bytes()
@@ -109,9 +119,9 @@ def read_direct(arr: Any, *, errors: dict[int, str] | None = None) -> NDArray[An
                 why = f"{type(err).__name__}: {err}"
         if why:
             if errors is None:
-                raise ChunkUnreadable(Path(arr.store.root), str(arr.path), c, range(c * size, min((c + 1) * size, n)),
-                                      why)
+                raise ChunkUnreadable(Path(arr.store.root), str(arr.path), c,
+                                      range(c * size, min((c + 1) * size, int(arr.shape[0]))), why)
             errors[c] = why
             continue
-        flat[c] = np.frombuffer(raw, dtype=dtype)
+        flat[k] = np.frombuffer(raw, dtype=dtype)
     return out[:n].astype(np.dtype(arr.dtype), copy=False)

@@ -55,6 +55,20 @@ def test_every_numeric_variable_reads_as_zarr_reads_it_and_text_goes_to_zarr(arc
     assert {"status", "y", "x1", "x2", "design_unit", "design_block", "wall_time", "sample", "chunk"} <= direct
 
 
+def test_a_slice_of_whole_chunks_reads_as_zarr_reads_it_and_any_other_slice_goes_to_zarr(archive):
+    """What a run reads per chunk (a task's inputs, the hashes' values): chunk-aligned slices, the short last chunk
+    included, read from their files alone; a slice that cuts a chunk is zarr's."""
+    g = _group(archive)
+    n, size = g["status"].shape[0], g["status"].chunks[0]
+    for name in ("status", "y", "x1", "design_unit", "wall_time"):
+        arr = g[name]
+        for sl in (slice(0, size), slice(size, 3 * size), slice(n - n % size, n), slice(0, n), slice(2 * size, None)):
+            values = read_direct(arr, samples=sl)
+            assert values is not None and _same(values, np.asarray(arr[sl])), (name, sl)
+        for sl in (slice(1, size), slice(0, size - 1), slice(0, n, 2), slice(size, size)):
+            assert read_direct(arr, samples=sl) is None, (name, sl)
+
+
 def test_a_chunk_without_a_file_reads_as_the_fill_value(archive, tmp_path):
     work = tmp_path / "f.zarr"
     shutil.copytree(archive, work)
@@ -88,6 +102,10 @@ def test_a_damaged_chunk_is_named_by_its_index_and_the_rest_still_reads(archive,
     with pytest.raises(ChunkUnreadable) as info:
         read_direct(g["y"])
     assert info.value.chunk == 2 and info.value.name == "y" and "(samples 20-29)" in str(info.value)
+    with pytest.raises(ChunkUnreadable) as info:
+        read_direct(g["y"], samples=slice(20, 30))
+    assert info.value.chunk == 2 and "(samples 20-29)" in str(info.value)
+    assert _same(read_direct(g["y"], samples=slice(10, 20)), np.asarray(g["y"][10:20]))  # the others still read
     errors: dict[int, str] = {}
     values = read_direct(g["y"], errors=errors)
     assert list(errors) == [2]
