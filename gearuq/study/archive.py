@@ -519,14 +519,36 @@ class Archive:
         digests = [chunk_digest(values[name] if name in values else self.read(name, sl), keep)
                    for name in self._cache["hashed"]]
         checkpoints.reached("chunk_write", self.path)
-        for j, name in enumerate(names):
-            self._array(name)[sl] = _encode_text(values[name]) if name in TEXT_VARIABLES else values[name]
-            if j == len(names) // 2:
-                checkpoints.reached("mid_write", self.path)
+        writes = [(name, sl, _encode_text(values[name]) if name in TEXT_VARIABLES else values[name]) for name in names]
+        half = len(names) // 2 + 1  # the first half, then a checkpoint, then the rest
+        self._write_together(writes[:half])
+        if names:
+            checkpoints.reached("mid_write", self.path)
+        self._write_together(writes[half:])
         self._array("chunk_hash")[chunk:chunk + 1] = _encode_text([digests])
         checkpoints.reached("before_status", self.path)
         self._array("status")[sl] = values["status"]
         checkpoints.reached("after_chunk", self.path)
+
+    def _write_together(self, writes: list[tuple[str, slice, Any]]) -> None:
+        """Write each (variable, slice, values) at once, in one pass of zarr's event loop (a chunk's dozen writes
+        one by one cost 1.5-1.8 times as long): every write finishes, or fails, before this returns; the first
+        failure is then raised."""
+        import asyncio
+
+        from zarr.core.sync import sync
+
+        arrays = [self._array(name).async_array for name, _, _ in writes]  # opened here: not in zarr's loop
+
+        async def together() -> list[Any]:
+            return await asyncio.gather(*(arr.setitem(sl, value)
+                                          for arr, (_, sl, value) in zip(arrays, writes, strict=True)),
+                                        return_exceptions=True)
+
+        if writes:
+            for outcome in sync(together()):
+                if isinstance(outcome, BaseException):
+                    raise outcome
 
     def replace_analysis(self, analysis: xr.Dataset, attrs: Mapping[str, Any]) -> None:
         """Replace the whole analysis by ``analysis`` and set the global attributes ``attrs``, in one commit.

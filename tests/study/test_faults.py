@@ -272,3 +272,39 @@ def test_a_read_only_folder_is_one_line_and_exit_2(tmp_path):
         assert str(mnt) in r.stderr
     finally:
         _umount(mnt)
+
+
+def test_a_failed_write_among_a_chunks_writes_waits_for_the_others_and_commits_nothing(tmp_path, monkeypatch):
+    """A chunk's variables are written together (one pass of zarr's event loop): when one write fails, the others
+    still finish before the error is raised (none is left running behind the run), and the chunk's statuses, its
+    commit, are not written. The fault lands where it is injected: in the write of one named variable."""
+    import asyncio
+
+    import numpy as np
+    import zarr
+
+    execute_study(study_file(tmp_path, samples=8, chunk=8), out=tmp_path / "res", quiet=True)
+    arch = Archive.open(tmp_path / "res" / "k.zarr", read_only=False)
+    before = {name: arch.read(name, slice(0, 8)) for name in ("y", "z", "wall_time", "status")}
+    finished: list[str] = []
+    setitem = zarr.AsyncArray.setitem
+
+    async def faulty(self, selection, value, **kwargs):  # type: ignore[no-untyped-def]
+        if self.basename == "y":
+            raise OSError(28, "No space left on device (injected)")
+        await asyncio.sleep(0.05)  # the others finish after the failure
+        await setitem(self, selection, value, **kwargs)
+        finished.append(self.basename)
+
+    monkeypatch.setattr(zarr.AsyncArray, "setitem", faulty)
+    values = {name: np.asarray(before[name]) for name in ("y", "z", "wall_time")}
+    values["z"] = values["z"] + 1.0
+    values["status"] = np.zeros_like(before["status"])  # pending: it would show, had the commit been written
+    assert np.all(before["status"] != 0)
+    with pytest.raises(OSError, match="injected"):
+        arch.write_chunk(0, values)
+    assert "z" in finished and "y" not in finished  # the fault landed in y's write; z's finished before the raise
+    monkeypatch.setattr(zarr.AsyncArray, "setitem", setitem)
+    reread = Archive.open(tmp_path / "res" / "k.zarr")
+    assert np.array_equal(reread.read("z", slice(0, 8)), values["z"])
+    assert np.array_equal(reread.read("status", slice(0, 8)), before["status"])
