@@ -193,8 +193,10 @@ def main() -> None:
     grid = integration_grid(geo, cfg.settings.steps_per_mesh)
     # the work actually done per evaluation, counted from the integrator runs: every sample integrates 11 mesh periods
     # for the periodic start (the base run, 6 perturbed states, 2 x 2 long-period runs) and one of its orbit; one
-    # clear of the flank's edge then 5 one-period runs of its steady orbit and its record synthesised from them; one
-    # that separates integrates the transient and the record from static equilibrium (the refinements not counted)
+    # clear of the flank's edge then 5 one-period runs of its steady orbit, from which its record's statistics and
+    # spectrum follow in closed form (no pass over the record: not counted; a synthesised record, where the closed
+    # form does not hold, is); one that separates integrates the transient and the record from static equilibrium
+    # (the refinements not counted)
     stepped, steady, recorded, separating = dynamics_work(n)
     dyn_flop = grid.n_sub * (stepped * FLOP_RK4_SUBSTEP + steady * FLOP_STEADY_SUBSTEP
                              + recorded * FLOP_STATS_SUBSTEP)

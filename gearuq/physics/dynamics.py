@@ -479,6 +479,9 @@ _MARGINAL = 1e-6
 #: Share of its own maximum that a sample's deflection and force keep on its mesh-periodic orbit, above which the
 #: record is integrated with the linear law (no checks for a switch of the contact-loss law).
 _CLEARANCE = 0.01
+#: A record in closed form with contact loss: how far (of its largest value) the deflection and the force must stay
+#: above zero for it to be proved never to leave the drive flank.
+_NO_SWITCH_MARGIN = 1e-8
 #: The statistics of the integrals of delta^k, k = 1 .. 4, and of time and switches off the drive flank.
 _DEFLECTION_POWERS = [layout.DEFLECTION_INTEGRAL, layout.DEFLECTION_SQUARE_INTEGRAL, layout.DEFLECTION_CUBE_INTEGRAL,
                       layout.DEFLECTION_FOURTH_INTEGRAL]
@@ -713,15 +716,36 @@ def _uniform_substeps(grid: IntegrationGrid) -> NDArray[np.int64]:
 
 
 def _closed_form_statistics(parts: NDArray[np.complex128], h_sub: NDArray[np.float64], first: int, meshes: int,
-                            teeth: tuple[int, int], contact_loss: bool
+                            teeth: tuple[int, int],
+                            drive: tuple[NDArray[np.float64], NDArray[np.float64]] | None
                             ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
     """The deflection's statistics over the record of the samples of ``parts`` (:func:`_deflection_parts`) in
-    closed form (:mod:`._steady_record`): which samples keep the deflection positive (above half the clearance
-    margin of their maximum with ``contact_loss``, as the synthesised record's check), and their statistics
-    (k, N_STATS), those of the other groups NaN. Positive throughout, no time in tension or on the back flank
-    and no switch: zero, as the kernel leaves them. ``h_sub`` the sub-steps [s], as the kernel's."""
+    closed form (:mod:`._steady_record`): which samples it holds for, and their statistics (k, N_STATS), those of
+    the other groups NaN. ``h_sub`` the sub-steps [s], as the kernel's.
+
+    On the linear mesh (``drive`` None) it holds where the deflection stays positive: no time in tension. With
+    contact loss, ``drive`` the stiffness and damping tables (n, n_sub, 3) of the samples, where it is proved that
+    the record never leaves the drive flank, as the kernel's checks would find it (:func:`._dynamics_scalar.mode_of`
+    at every sub-step's ends, the deflection's interpolant in between): the record's minimum of the deflection,
+    and a lower bound of k delta + c delta' at every node (the orbit's, less |p| + |g| of the force's parts), both
+    above :data:`_NO_SWITCH_MARGIN` of their largest values, a margin far above the rounding by which the integrated
+    record differs from this one (1e-11). Then the linear law is the drive flank's, and the time off it and the
+    switches are zero, as the kernel leaves them."""
     lo, hi = deflection_extrema(parts, h_sub, (turns(first, meshes, teeth[0]), turns(first, meshes, teeth[1])))
-    done = lo > (0.5 * _CLEARANCE * hi if contact_loss else 0.0)
+    if drive is None:
+        done = lo > 0.0
+    else:
+        stiffness, damping = drive
+        force_low = np.full(lo.shape, np.inf)
+        force_scale = np.zeros(lo.shape)
+        for value, rate, node in ((layout.STEADY_DEFLECTION_START, layout.STEADY_DEFLECTION_RATE_START, 0),
+                                  (layout.STEADY_DEFLECTION_END, layout.STEADY_DEFLECTION_RATE_END, 2)):
+            force = (stiffness[:, None, :, node] * parts[:, value]
+                     + damping[:, None, :, node] * parts[:, rate])  # (n, 3, n_sub): its orbit, pinion, gear parts
+            spread = np.abs(force[:, 1]) + np.abs(force[:, 2])
+            force_low = np.minimum(force_low, np.min(force[:, 0].real - spread, axis=1))
+            force_scale = np.maximum(force_scale, np.max(np.abs(force[:, 0].real) + spread, axis=1))
+        done = (lo > _NO_SWITCH_MARGIN * hi) & (force_low > _NO_SWITCH_MARGIN * force_scale)
     st = np.full((int(done.sum()), layout.N_STATS), np.nan)
     st[:, layout.DEFLECTION_MAX], st[:, layout.DEFLECTION_MIN] = hi[done], lo[done]
     st[:, layout.DEFLECTION_ABS_MAX] = np.where(hi[done] > -lo[done], hi[done], -lo[done])
@@ -834,6 +858,10 @@ def simulate(
         z_mesh, z_record, attracting, amplitudes = _periodic_state(
             run, batch, par, z_static, (geometry.pinion.teeth, geometry.gear.teeth), transient_meshes)
         lasting = clear = np.flatnonzero(attracting)
+        teeth = (geometry.pinion.teeth, geometry.gear.teeth)
+        # the deflection alone: its record's statistics and spectrum in closed form from the steady orbit
+        in_closed_form = (record == "closed" and groups == {"deflection"} and not keep_series
+                          and closed_form(teeth, record_meshes))
         if contact_loss:  # the samples whose mesh-periodic orbit (linear mesh) keeps a positive deflection
             quiet = par.copy()
             quiet[:, _LONG_PERIOD] = 0.0
@@ -845,6 +873,8 @@ def simulate(
             far = ((o[:, layout.DEFLECTION_MIN] > _CLEARANCE * o[:, layout.DEFLECTION_MAX])
                    & (o[:, layout.FORCE_MIN] > _CLEARANCE * o[:, layout.FORCE_MAX]))
             clear = lasting[far]
+            if in_closed_form:  # near the edge too: each is proved free of a switch in closed form, or checked below
+                clear = lasting
         # each run writes its records straight into the samples' rows of ``uniform``; a sample that a later run
         # takes over (it came near the edge, or switched the law) is written again there, and the static run is last
         closed = np.zeros(0, dtype=np.int64)  # the samples whose record is in closed form
@@ -853,7 +883,6 @@ def simulate(
             if record != "integrated":
                 at = (run, run.tables(clear), par[clear], z_mesh[clear], amplitudes[clear])  # their steady orbits
                 if groups == {"deflection"} and not keep_series:  # the deflection alone: a table of it
-                    teeth = (geometry.pinion.teeth, geometry.gear.teeth)
                     # e^(i phi) at the stage nodes of the first mesh period (the kernel's basis has every period)
                     phases = tuple(c[0] + 1j * s[0] for s, c in (_long_period_basis(grid, geometry, z, periods=1)
                                                                 for z in teeth))
@@ -861,14 +890,17 @@ def simulate(
                     error_rate = np.broadcast_to(tables.error_rate, tables.stiffness.shape)[clear]
                     parts = _deflection_parts(_steady_orbit(*at, _relative_coordinate), error, error_rate,
                                               par[clear], (phases[0], phases[1]), teeth)
-                    if record == "closed" and closed_form(teeth, record_meshes):
+                    if in_closed_form:
+                        drive = ((np.broadcast_to(tables.stiffness, tables.stiffness.shape)[clear],
+                                  np.broadcast_to(tables.damping, tables.stiffness.shape)[clear])
+                                 if contact_loss else None)
                         done, st = _closed_form_statistics(parts, (grid.end - grid.start) / fm, transient_meshes,
-                                                           record_meshes, teeth, contact_loss)
+                                                           record_meshes, teeth, drive)
                         stats[clear[done]] = st
                         closed = clear[done]
                         synthesised = SteadyRecord(closed, parts[done][:, layout.STEADY_DEFLECTION_START][
                             ..., _uniform_substeps(grid)], transient_meshes, record_meshes, teeth)
-                        # with contact loss, the others come near the edge: integrated with the checks, below
+                        # with contact loss, the others may switch the law: integrated with the checks, below
                         keep_clear = np.zeros(clear.size, dtype=bool) if contact_loss else ~done
                         parts, clear = parts[keep_clear], clear[keep_clear]
                     steady = (_deflection_table(parts), np.zeros(0, dtype=np.int64))

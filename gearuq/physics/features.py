@@ -105,7 +105,9 @@ def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_er
     mesh harmonics k = m * record_meshes. ``wear_error`` (n, n_nodes) is e_w at the grid's stage nodes.
 
     The DFT of q is that of delta plus that of e_w at the uniform nodes, which repeats every mesh period:
-    its coefficients are those of one period, at the mesh harmonics only, so q is never formed.
+    its coefficients are those of one period, at the mesh harmonics only, so q is never formed. The DFT of
+    delta is :meth:`DynamicResponse.fourier`: an FFT of each integrated record, and the closed form of each
+    record held as its steady orbit.
     """
     M = grid.steps_per_mesh
     start_node = np.full(M, -1, dtype=np.int64)

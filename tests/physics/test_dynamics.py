@@ -8,6 +8,7 @@ from numpy.testing import assert_allclose
 
 from gearuq.physics.chain import evaluate_chain
 from gearuq.physics.dynamics import (
+    STATS,
     DynamicParameters,
     DynamicTables,
     equivalent_mass,
@@ -274,13 +275,14 @@ def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, ou
     inputs = {"D": rng.uniform(1.40, 1.60, n), "G": np.exp(rng.uniform(np.log(3e-12), np.log(1.1e-11), n)),
               "torque": rng.uniform(35.0, 65.0, n), "meshing_count": rng.uniform(0.5e8, 1.5e8, n)}
     cfg = preset("paper", contact_loss=contact_loss)
-    responses, synthesised, spectra = {}, {}, {}
+    responses, synthesised, spectra, synthesised_rows = {}, {}, {}, {}
     run = dynamics._Integrator.run
     record = "integrated"
 
     def spy(self, *args, **kwargs):
         if kwargs.get("steady") is not None:
             synthesised.setdefault(record, []).append((args[1].size, kwargs["steady"][1].size))  # (samples, rows)
+            synthesised_rows[record] = kwargs["into"][1].copy()  # which samples of the response
         return run(self, *args, **kwargs)
 
     def fourier(grid, response, *args):
@@ -308,9 +310,11 @@ def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, ou
         assert np.all(stays_positive[closed.rows]) and sum(s for s, _ in by_kernel) <= np.sum(~stays_positive)
     else:  # the state's rows
         assert closed is None and len(by_kernel) == 1 and by_kernel[0][1] > 0
-    if "synthesised" in responses:
-        assert synthesised["synthesised"] == [(sum(s for s, _ in by_kernel) + in_closed_form, by_kernel[0][1] if
-                                               by_kernel else 0)]
+    if "synthesised" in responses:  # with contact loss, the closed form also takes samples near the edge
+        (samples, rows), = synthesised["synthesised"]
+        assert rows == (by_kernel[0][1] if by_kernel else 0)
+        assert samples <= sum(s for s, _ in by_kernel) + in_closed_form and (contact_loss or samples == sum(
+            s for s, _ in by_kernel) + in_closed_form)
     for record in records[:-1]:
         a, b = responses[record], responses["integrated"]
         for name in a.stats:
@@ -326,12 +330,57 @@ def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, ou
                 assert np.max(np.abs(x - y)) <= 1e-11 * np.max(np.abs(y)), series
     if "synthesised" in responses:
         a, b = responses["closed"], responses["synthesised"]
+        both = synthesised_rows["synthesised"]  # synthesised there, and here in closed form or synthesised too
+        assert closed is None or np.isin(both, closed.rows).all()
         for name in ("deflection_max", "deflection_min", "deflection_abs_max"):
-            assert np.array_equal(a.stats[name], b.stats[name]), name
-        assert np.array_equal(a.deflection, b.deflection)
+            assert np.array_equal(a.stats[name][both], b.stats[name][both]), name
+        assert np.array_equal(a.deflection[both], b.deflection[both])
         if deflection_alone:
-            x, y = spectra["closed"], spectra["synthesised"]
+            x, y = spectra["closed"][both], spectra["synthesised"][both]
             assert np.max(np.abs(x - y)) <= 1e-13 * np.max(np.abs(y)) and not np.array_equal(x, y)
+
+
+def test_near_the_flanks_edge_a_record_proved_never_to_switch_is_in_closed_form_the_others_are_checked(monkeypatch):
+    """With contact loss, a sample whose orbit comes within 1 % of the flank's edge was integrated with the checks
+    for a switch. In closed form it is proved free of one instead (the record's deflection minimum, and a lower
+    bound of the force at every node, above 1e-8 of their maxima): then its statistics are those of the checked
+    integration to rounding; a sample not proved so is still integrated with the checks, bit for bit as before."""
+    import gearuq.physics.chain as chain
+    import gearuq.physics.dynamics as dynamics
+
+    rng = np.random.default_rng(2)
+    n = 64
+    inputs = {"Ra": np.exp(rng.uniform(np.log(0.4), np.log(3.2), n)), "torque": rng.uniform(35.0, 65.0, n),
+              "meshing_count": rng.uniform(0.5e8, 1.5e8, n)}
+    cfg = preset("paper", contact_loss=True)
+    run = dynamics._Integrator.run
+    responses, checked = {}, {}
+    for record in ("closed", "synthesised", "integrated"):
+        rows = checked.setdefault(record, [])
+
+        def spy(self, *args, rows=rows, **kwargs):
+            if args[7] and args[4] > 0:  # with the checks, from the periodic start: near the edge
+                rows.append(args[1].size)
+            return run(self, *args, **kwargs)
+
+        def keep(*args, record=record, **kwargs):
+            responses[record] = simulate(*args, record=record, **kwargs)
+            return responses[record]
+
+        monkeypatch.setattr(dynamics._Integrator, "run", spy)
+        monkeypatch.setattr(chain, "simulate", keep)
+        evaluate_chain(inputs, cfg, outputs=["vibration_max", "vibration_rms", "contact_loss_fraction"])
+    near = checked["synthesised"][0]
+    assert near == checked["integrated"][0] >= 3 and checked["closed"][0] == near - 2  # two of them proved
+    closed = responses["closed"].steady
+    assert closed is not None and closed.rows.size >= n // 2
+    a, b = responses["closed"].stats, responses["integrated"].stats
+    for name in STATS[:STATS.index("force_max")]:
+        scale = np.max(np.abs(b[name])) or 1.0
+        assert np.max(np.abs(a[name] - b[name])) <= 1e-11 * scale, name
+    others = np.setdiff1d(np.arange(n), closed.rows)  # integrated in both: the same runs, bit for bit
+    for name in a:
+        assert np.array_equal(a[name][others], responses["synthesised"].stats[name][others], equal_nan=True), name
 
 
 @pytest.mark.slow
