@@ -315,6 +315,7 @@ class DynamicResponse:
 
     @cached_property
     def deflection(self) -> NDArray[np.float64]:
+        """The whole record (n_samples, n_time) [m]: ``record`` with the rows of ``steady`` synthesised into it."""
         if self.steady is not None and self.steady.rows.size:
             self.record[self.steady.rows] = self.steady.values()
         return self.record
