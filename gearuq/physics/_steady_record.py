@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from ._dynamics_numpy import hermite_extrema
 
-__all__ = ["closed_form", "deflection_extrema", "deflection_integrals", "SteadyRecord"]
+__all__ = ["closed_form", "deflection_extrema", "deflection_integrals", "record_minimum", "SteadyRecord"]
 
 Array = NDArray[np.float64]
 Complex = NDArray[np.complex128]
@@ -100,6 +100,16 @@ def deflection_extrema(parts: Complex, h_sub: Array, phases: tuple[tuple[Array, 
     np.minimum.at(lo, i, lo_near.min(axis=1, initial=np.inf))
     np.maximum.at(hi, i, hi_near.max(axis=1, initial=-np.inf))
     return lo, hi
+
+
+def record_minimum(nodes: Complex, phases: tuple[tuple[Array, Array], tuple[Array, Array]]) -> Array:
+    """The least value over the record's mesh periods and the nodes of ``nodes`` (k, 3, m): the parts (orbit, pinion,
+    gear) of a quantity at m nodes of a mesh period; ``phases`` as :func:`deflection_extrema`. Every period and
+    node evaluated, (k,)."""
+    (c1, s1), (c2, s2) = phases
+    values = _values(np.moveaxis(nodes, 1, -1)[:, :, None, :], c1[None, None, :], s1[None, None, :],
+                     c2[None, None, :], s2[None, None, :])  # (k, m, periods)
+    return np.asarray(values.min(axis=(1, 2)), dtype=float)
 
 
 def _moments(value: Complex, rate: Complex) -> tuple[list[Array], list[Array]]:

@@ -59,7 +59,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _dynamics_layout as layout
 from ._dynamics_layout import STATS
-from ._steady_record import SteadyRecord, closed_form, deflection_extrema, deflection_integrals, turns
+from ._steady_record import (
+    SteadyRecord,
+    closed_form,
+    deflection_extrema,
+    deflection_integrals,
+    record_minimum,
+    turns,
+)
 from .geometry import MeshGeometry
 from .params import GearPair, ModelSettings
 from .stiffness import MeshStiffness, PhaseGrid, phase_grid
@@ -719,10 +726,11 @@ def _uniform_substeps(grid: IntegrationGrid) -> NDArray[np.int64]:
 def _closed_form_statistics(parts: NDArray[np.complex128], h_sub: NDArray[np.float64], first: int, meshes: int,
                             teeth: tuple[int, int],
                             drive: tuple[NDArray[np.float64], NDArray[np.float64]] | None
-                            ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+                            ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
     """The deflection's statistics over the record of the samples of ``parts`` (:func:`_deflection_parts`) in
-    closed form (:mod:`._steady_record`): which samples it holds for, and their statistics (k, N_STATS), those of
-    the other groups NaN. ``h_sub`` the sub-steps [s], as the kernel's.
+    closed form (:mod:`._steady_record`): which samples it holds for, which are certain to switch the contact-loss
+    law, and the statistics (k, N_STATS) of the first, those of the other groups NaN. ``h_sub`` the sub-steps [s],
+    as the kernel's.
 
     On the linear mesh (``drive`` None) it holds where the deflection stays positive: no time in tension. With
     contact loss, ``drive`` the stiffness and damping tables (n, n_sub, 3) of the samples, where it is proved that
@@ -731,28 +739,36 @@ def _closed_form_statistics(parts: NDArray[np.complex128], h_sub: NDArray[np.flo
     and a lower bound of k delta + c delta' at every node (the orbit's, less |p| + |g| of the force's parts), both
     above :data:`_NO_SWITCH_MARGIN` of their largest values, a margin far above the rounding by which the integrated
     record differs from this one (1e-11). Then the linear law is the drive flank's, and the time off it and the
-    switches are zero, as the kernel leaves them."""
-    lo, hi = deflection_extrema(parts, h_sub, (turns(first, meshes, teeth[0]), turns(first, meshes, teeth[1])))
+    switches are zero, as the kernel leaves them. Conversely, a sample whose record on the linear law has the
+    deflection's minimum, or the force at a node (every node of every period evaluated), below minus that margin
+    leaves the drive flank in it for certain: the checks would find a switch (the integration is the linear law's
+    until its first switch)."""
+    phases = (turns(first, meshes, teeth[0]), turns(first, meshes, teeth[1]))
+    lo, hi = deflection_extrema(parts, h_sub, phases)
+    switching = np.zeros(lo.shape, dtype=bool)
     if drive is None:
         done = lo > 0.0
     else:
         stiffness, damping = drive
-        force_low = np.full(lo.shape, np.inf)
-        force_scale = np.zeros(lo.shape)
-        for value, rate, node in ((layout.STEADY_DEFLECTION_START, layout.STEADY_DEFLECTION_RATE_START, 0),
-                                  (layout.STEADY_DEFLECTION_END, layout.STEADY_DEFLECTION_RATE_END, 2)):
-            force = (stiffness[:, None, :, node] * parts[:, value]
-                     + damping[:, None, :, node] * parts[:, rate])  # (n, 3, n_sub): its orbit, pinion, gear parts
-            spread = np.abs(force[:, 1]) + np.abs(force[:, 2])
-            force_low = np.minimum(force_low, np.min(force[:, 0].real - spread, axis=1))
-            force_scale = np.maximum(force_scale, np.max(np.abs(force[:, 0].real) + spread, axis=1))
+        ends = ((layout.STEADY_DEFLECTION_START, layout.STEADY_DEFLECTION_RATE_START, 0),
+                (layout.STEADY_DEFLECTION_END, layout.STEADY_DEFLECTION_RATE_END, 2))
+        # (n, 3, 2 n_sub): the orbit, pinion and gear parts of k delta + c delta' at both ends of every sub-step
+        force = np.concatenate([stiffness[:, None, :, node] * parts[:, value]
+                                + damping[:, None, :, node] * parts[:, rate] for value, rate, node in ends], axis=-1)
+        spread = np.abs(force[:, 1]) + np.abs(force[:, 2])
+        force_low = np.min(force[:, 0].real - spread, axis=1)
+        force_scale = np.max(np.abs(force[:, 0].real) + spread, axis=1)
         done = (lo > _NO_SWITCH_MARGIN * hi) & (force_low > _NO_SWITCH_MARGIN * force_scale)
+        unproved = np.flatnonzero(~done)
+        switching[unproved] = ((lo[unproved] < -_NO_SWITCH_MARGIN * hi[unproved])
+                               | (record_minimum(force[unproved], phases)
+                                  < -_NO_SWITCH_MARGIN * force_scale[unproved]))
     st = np.full((int(done.sum()), layout.N_STATS), np.nan)
     st[:, layout.DEFLECTION_MAX], st[:, layout.DEFLECTION_MIN] = hi[done], lo[done]
     st[:, layout.DEFLECTION_ABS_MAX] = np.where(hi[done] > -lo[done], hi[done], -lo[done])
     st[:, _DEFLECTION_POWERS] = deflection_integrals(parts[done], h_sub, meshes)
     st[:, _OFF_THE_DRIVE_FLANK] = 0.0
-    return done, st
+    return done, switching, st
 
 
 def _batch_integrator(geometry: MeshGeometry, grid: IntegrationGrid, tables: DynamicTables,
@@ -895,8 +911,11 @@ def simulate(
                         drive = ((np.broadcast_to(tables.stiffness, tables.stiffness.shape)[clear],
                                   np.broadcast_to(tables.damping, tables.stiffness.shape)[clear])
                                  if contact_loss else None)
-                        done, st = _closed_form_statistics(parts, (grid.end - grid.start) / fm, transient_meshes,
-                                                           record_meshes, teeth, drive)
+                        done, switching, st = _closed_form_statistics(parts, (grid.end - grid.start) / fm,
+                                                                      transient_meshes, record_meshes, teeth, drive)
+                        # certain to switch the law in the record: no checked run from the periodic start (its
+                        # switch would send them to the static start below anyway, bit for bit as now)
+                        lasting = np.setdiff1d(lasting, clear[switching])
                         stats[clear[done]] = st
                         closed = clear[done]
                         synthesised = SteadyRecord(closed, parts[done][:, layout.STEADY_DEFLECTION_START][

@@ -340,11 +340,13 @@ def test_the_steady_record_is_the_integrated_record_to_rounding(contact_loss, ou
             assert np.max(np.abs(x - y)) <= 1e-13 * np.max(np.abs(y)) and not np.array_equal(x, y)
 
 
-def test_near_the_flanks_edge_a_record_proved_never_to_switch_is_in_closed_form_the_others_are_checked(monkeypatch):
+def test_near_the_flanks_edge_a_record_proved_never_to_switch_is_in_closed_form_and_one_sure_to_starts_static(
+        monkeypatch):
     """With contact loss, a sample whose orbit comes within 1 % of the flank's edge was integrated with the checks
-    for a switch. In closed form it is proved free of one instead (the record's deflection minimum, and a lower
-    bound of the force at every node, above 1e-8 of their maxima): then its statistics are those of the checked
-    integration to rounding; a sample not proved so is still integrated with the checks, bit for bit as before."""
+    for a switch, and started static when it switched. In closed form it is proved free of one instead (the
+    record's deflection minimum, and a lower bound of the force at every node, above 1e-8 of their maxima): then its
+    statistics are those of the checked integration to rounding. One whose record on the linear law takes the force
+    below -1e-8 of its maximum at a node is sure to switch: it starts static at once, bit for bit as before."""
     import gearuq.physics.chain as chain
     import gearuq.physics.dynamics as dynamics
 
@@ -354,13 +356,14 @@ def test_near_the_flanks_edge_a_record_proved_never_to_switch_is_in_closed_form_
               "meshing_count": rng.uniform(0.5e8, 1.5e8, n)}
     cfg = preset("paper", contact_loss=True)
     run = dynamics._Integrator.run
-    responses, checked = {}, {}
+    responses, checked, near_rows = {}, {}, {}
     for record in ("closed", "synthesised", "integrated"):
         rows = checked.setdefault(record, [])
 
-        def spy(self, *args, rows=rows, **kwargs):
+        def spy(self, *args, rows=rows, record=record, **kwargs):
             if args[7] and args[4] > 0:  # with the checks, from the periodic start: near the edge
                 rows.append(args[1].size)
+                near_rows.setdefault(record, kwargs["into"][1].copy())
             return run(self, *args, **kwargs)
 
         def keep(*args, record=record, **kwargs):
@@ -371,9 +374,12 @@ def test_near_the_flanks_edge_a_record_proved_never_to_switch_is_in_closed_form_
         monkeypatch.setattr(chain, "simulate", keep)
         evaluate_chain(inputs, cfg, outputs=["vibration_max", "vibration_rms", "contact_loss_fraction"])
     near = checked["synthesised"][0]
-    assert near == checked["integrated"][0] >= 3 and checked["closed"][0] == near - 2  # two of them proved
+    assert near == checked["integrated"][0] == 3 and checked["closed"] == [0]  # two proved, one sure to switch
     closed = responses["closed"].steady
-    assert closed is not None and closed.rows.size >= n // 2
+    assert closed is not None
+    sure = np.setdiff1d(near_rows["synthesised"], closed.rows)
+    assert sure.size == 1 and responses["synthesised"].stats["contact_switches"][sure[0]] > 0  # it did switch
+    assert closed.rows.size >= n // 2
     a, b = responses["closed"].stats, responses["integrated"].stats
     for name in STATS[:STATS.index("force_max")]:
         scale = np.max(np.abs(b[name])) or 1.0

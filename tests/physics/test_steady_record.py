@@ -122,3 +122,12 @@ def test_the_fourier_coefficients_in_closed_form_are_the_records_fft():
     on = np.isin(residue, [0, 5, MESHES - 5, 3, MESHES - 3])
     assert np.all(closed[:, ~on] == 0.0) and np.max(np.abs(fft[:, ~on])) < 1e-14 * scale
     assert np.min(np.abs(closed[:, on][:, 1:])) > 1e-6 * scale  # every such bin carries a part
+
+
+def test_the_records_minimum_is_that_of_every_node_of_every_period():
+    rng = np.random.default_rng(5)
+    nodes = rng.standard_normal((4, 3, 9)) + 1j * rng.standard_normal((4, 3, 9))
+    phases = tuple(sr.turns(FIRST, MESHES, z) for z in TEETH)
+    x = sr.SteadyRecord(np.arange(4), nodes, FIRST, MESHES, TEETH).values()  # the record, period by period
+    assert np.array_equal(sr.record_minimum(nodes, phases), x.min(axis=1))
+    assert np.all(sr.record_minimum(nodes, phases) < nodes[:, 0].real.min(axis=1))  # below the orbit's own least
