@@ -77,9 +77,9 @@ def main() -> None:
 
     closed_form = dynamics._closed_form_statistics
 
-    def timed_closed_form(parts, h_sub, first, meshes, teeth, contact_loss):  # type: ignore[no-untyped-def]
+    def timed_closed_form(parts, h_sub, first, meshes, teeth, drive):  # type: ignore[no-untyped-def]
         t0 = time.perf_counter()
-        out = closed_form(parts, h_sub, first, meshes, teeth, contact_loss)
+        out = closed_form(parts, h_sub, first, meshes, teeth, drive)
         log.append(("record, clear (closed form)", parts.shape[0], meshes, False, time.perf_counter() - t0, 0.0))
         return out
 

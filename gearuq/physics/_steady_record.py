@@ -25,7 +25,8 @@ from numpy.typing import NDArray
 
 from ._dynamics_numpy import hermite_extrema
 
-__all__ = ["closed_form", "deflection_extrema", "deflection_integrals", "record_minimum", "SteadyRecord"]
+__all__ = ["closed_form", "deflection_extrema", "deflection_integrals", "long_period_spread", "record_minimum",
+           "SteadyRecord"]
 
 Array = NDArray[np.float64]
 Complex = NDArray[np.complex128]
@@ -62,6 +63,12 @@ def _values(part: Complex, c1: Array, s1: Array, c2: Array, s2: Array) -> Array:
     return o + c1 * p.real - s1 * p.imag + c2 * g.real - s2 * g.imag
 
 
+def long_period_spread(nodes: Complex) -> Array:
+    """|p| + |g| of parts (k, 3, m) at m nodes, (k, m): the most that the long-period parts move the quantity at a
+    node from its orbit in any mesh period."""
+    return np.asarray(np.abs(nodes[:, 1]) + np.abs(nodes[:, 2]), dtype=float)
+
+
 def deflection_extrema(parts: Complex, h_sub: Array, phases: tuple[tuple[Array, Array], tuple[Array, Array]]
                        ) -> tuple[Array, Array]:
     """min and max of delta over the record (n,), of ``parts`` (n, 4, 3, n_sub): per sub-step, the parts
@@ -79,9 +86,7 @@ def deflection_extrema(parts: Complex, h_sub: Array, phases: tuple[tuple[Array, 
     lo_orbit, hi_orbit = hermite_extrema(start[:, 0].real, rate_start[:, 0].real, end[:, 0].real,
                                          rate_end[:, 0].real, h_sub)  # type: ignore[arg-type]
 
-    def spread(v: Complex) -> Array:
-        return np.abs(v[:, 1]) + np.abs(v[:, 2])
-
+    spread = long_period_spread
     bound = np.maximum(spread(start), spread(end)) + 4.0 / 27.0 * h_sub * (spread(rate_start) + spread(rate_end))
     slack = _BOUND_SLACK * np.max(np.abs(np.stack([lo_orbit, hi_orbit])) + bound, axis=(0, 2))
 

@@ -64,6 +64,7 @@ from ._steady_record import (
     closed_form,
     deflection_extrema,
     deflection_integrals,
+    long_period_spread,
     record_minimum,
     turns,
 )
@@ -113,6 +114,14 @@ class IntegrationGrid:
     @property
     def n_sub(self) -> int:
         return self.start.size
+
+    @property
+    def uniform_substeps(self) -> NDArray[np.int64]:
+        """The sub-step that starts at each uniform node of a mesh period (M,): the record takes its start value."""
+        recorded = np.flatnonzero(self.record >= 0)
+        out = np.empty(self.steps_per_mesh, dtype=np.int64)
+        out[self.record[recorded]] = recorded
+        return out
 
 
 @lru_cache(maxsize=32)
@@ -715,14 +724,6 @@ def _deflection_table(parts: NDArray[np.complex128]) -> list[NDArray[np.float64]
     return table_fields
 
 
-def _uniform_substeps(grid: IntegrationGrid) -> NDArray[np.int64]:
-    """The sub-step that starts at each uniform node of a mesh period (M,): the record takes its start value."""
-    recorded = np.flatnonzero(grid.record >= 0)
-    out = np.empty(grid.steps_per_mesh, dtype=np.int64)
-    out[grid.record[recorded]] = recorded
-    return out
-
-
 def _closed_form_statistics(parts: NDArray[np.complex128], h_sub: NDArray[np.float64], first: int, meshes: int,
                             teeth: tuple[int, int],
                             drive: tuple[NDArray[np.float64], NDArray[np.float64]] | None
@@ -755,7 +756,7 @@ def _closed_form_statistics(parts: NDArray[np.complex128], h_sub: NDArray[np.flo
         # (n, 3, 2 n_sub): the orbit, pinion and gear parts of k delta + c delta' at both ends of every sub-step
         force = np.concatenate([stiffness[:, None, :, node] * parts[:, value]
                                 + damping[:, None, :, node] * parts[:, rate] for value, rate, node in ends], axis=-1)
-        spread = np.abs(force[:, 1]) + np.abs(force[:, 2])
+        spread = long_period_spread(force)
         force_low = np.min(force[:, 0].real - spread, axis=1)
         force_scale = np.max(np.abs(force[:, 0].real) + spread, axis=1)
         done = (lo > _NO_SWITCH_MARGIN * hi) & (force_low > _NO_SWITCH_MARGIN * force_scale)
@@ -872,13 +873,12 @@ def simulate(
     synthesised: SteadyRecord | None = None
     if initial_state == "periodic":
         batch = run.tables()
-        z_mesh, z_record, attracting, amplitudes = _periodic_state(
-            run, batch, par, z_static, (geometry.pinion.teeth, geometry.gear.teeth), transient_meshes)
-        lasting = clear = np.flatnonzero(attracting)
         teeth = (geometry.pinion.teeth, geometry.gear.teeth)
+        z_mesh, z_record, attracting, amplitudes = _periodic_state(run, batch, par, z_static, teeth, transient_meshes)
+        lasting = clear = np.flatnonzero(attracting)
+        deflection_alone = groups == {"deflection"} and not keep_series
         # the deflection alone: its record's statistics and spectrum in closed form from the steady orbit
-        in_closed_form = (record == "closed" and groups == {"deflection"} and not keep_series
-                          and closed_form(teeth, record_meshes))
+        in_closed_form = record == "closed" and deflection_alone and closed_form(teeth, record_meshes)
         if contact_loss:  # the samples whose mesh-periodic orbit (linear mesh) keeps a positive deflection
             quiet = par.copy()
             quiet[:, _LONG_PERIOD] = 0.0
@@ -899,7 +899,7 @@ def simulate(
             steady = None
             if record != "integrated":
                 at = (run, run.tables(clear), par[clear], z_mesh[clear], amplitudes[clear])  # their steady orbits
-                if groups == {"deflection"} and not keep_series:  # the deflection alone: a table of it
+                if deflection_alone:  # a table of the deflection alone
                     # e^(i phi) at the stage nodes of the first mesh period (the kernel's basis has every period)
                     phases = tuple(c[0] + 1j * s[0] for s, c in (_long_period_basis(grid, geometry, z, periods=1)
                                                                 for z in teeth))
@@ -908,7 +908,7 @@ def simulate(
                     parts = _deflection_parts(_steady_orbit(*at, _relative_coordinate), error, error_rate,
                                               par[clear], (phases[0], phases[1]), teeth)
                     if in_closed_form:
-                        drive = ((np.broadcast_to(tables.stiffness, tables.stiffness.shape)[clear],
+                        drive = ((tables.stiffness[clear],
                                   np.broadcast_to(tables.damping, tables.stiffness.shape)[clear])
                                  if contact_loss else None)
                         done, switching, st = _closed_form_statistics(parts, (grid.end - grid.start) / fm,
@@ -919,7 +919,7 @@ def simulate(
                         stats[clear[done]] = st
                         closed = clear[done]
                         synthesised = SteadyRecord(closed, parts[done][:, layout.STEADY_DEFLECTION_START][
-                            ..., _uniform_substeps(grid)], transient_meshes, record_meshes, teeth)
+                            ..., grid.uniform_substeps], transient_meshes, record_meshes, teeth)
                         # with contact loss, the others may switch the law: integrated with the checks, below
                         keep_clear = np.zeros(clear.size, dtype=bool) if contact_loss else ~done
                         parts, clear = parts[keep_clear], clear[keep_clear]

@@ -110,10 +110,8 @@ def deflection_fourier(grid: IntegrationGrid, response: DynamicResponse, wear_er
     record held as its steady orbit.
     """
     M = grid.steps_per_mesh
-    start_node = np.full(M, -1, dtype=np.int64)
-    rec = grid.record >= 0
-    start_node[grid.record[rec]] = grid.node_index[rec, 0]
-    ew_uniform = wear_error[:, start_node]  # (n, M): e_w at each uniform node (the side the kernel used)
+    # (n, M): e_w at each uniform node (the side the kernel used)
+    ew_uniform = wear_error[:, grid.node_index[grid.uniform_substeps, 0]]
     c = response.fourier(n_bins)
     harmonics = np.arange(0, (n_bins - 1) // record_meshes + 1)
     c[:, harmonics * record_meshes] += sfft.rfft(ew_uniform, axis=-1)[:, harmonics] / M
